@@ -1,0 +1,131 @@
+"""The arm's physical parameters: one frozen dataclass and the paper's values.
+
+This module owns :class:`ArmParams`, the eleven numbers that describe a
+two-link planar arm moving in a vertical plane, and :data:`PAPER_ARM`, the
+values of Table 1 of the paper. Everything else in the library takes an
+``ArmParams`` and never changes it.
+
+Conventions used throughout the library
+---------------------------------------
+* ``theta1`` is measured from the +x axis, ``theta2`` relative to link 1,
+  counter-clockwise positive, in radians.
+* Gravity acts along -y with magnitude ``g``.
+* SI units: metres, kilograms, seconds, newton metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["ArmParams", "PAPER_ARM"]
+
+
+def _check(name: str, value: float, ok: bool, allowed: str) -> None:
+    """Raise a ValueError naming the field, its value and the allowed range."""
+    if not ok:
+        raise ValueError(f"ArmParams.{name} = {value!r} is not allowed: {name} must be {allowed}.")
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """Physical parameters of a two-link planar arm (SI units).
+
+    Parameters
+    ----------
+    L1, L2 : float
+        Link lengths in m, positive.
+    r1, r2 : float
+        Distance in m from each link's proximal joint to its centre of mass,
+        ``0 <= r_i <= L_i``.
+    m1, m2 : float
+        Link masses in kg, positive.
+    b1, b2 : float
+        Viscous joint damping in N m s/rad, ``>= 0``.
+    g : float
+        Gravitational acceleration in m/s^2, acting along -y. Zero gives the
+        arm lying on a table.
+    I1, I2 : float, optional
+        Link inertias about their centres of mass in kg m^2. When omitted they
+        default to the slender-rod value ``I_i = m_i L_i**2 / 12``.
+
+    Raises
+    ------
+    ValueError
+        If any value is non-finite or outside its physical range; the message
+        names the field, the value and what is allowed.
+
+    Examples
+    --------
+    >>> arm = ArmParams(L1=0.25, L2=0.25, r1=0.125, r2=0.125, m1=0.5, m2=0.5)
+    >>> round(arm.I1, 6)
+    0.002604
+    >>> ArmParams(L1=-1.0, L2=0.25, r1=0.1, r2=0.1, m1=1, m2=1)
+    Traceback (most recent call last):
+    ...
+    ValueError: ArmParams.L1 = -1.0 is not allowed: L1 must be a finite number > 0 (metres).
+    """
+
+    L1: float
+    L2: float
+    r1: float
+    r2: float
+    m1: float
+    m2: float
+    b1: float = 0.0
+    b2: float = 0.0
+    g: float = 9.81
+    I1: float | None = field(default=None)
+    I2: float | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        # Frozen dataclass: normalised values and derived defaults go through object.__setattr__.
+        for i_name, m_name, l_name in (("I1", "m1", "L1"), ("I2", "m2", "L2")):
+            if getattr(self, i_name) is None:
+                mass, length = (_number(n, getattr(self, n)) for n in (m_name, l_name))
+                object.__setattr__(self, i_name, mass * length**2 / 12)
+        for name in ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g", "I1", "I2"):
+            object.__setattr__(self, name, _number(name, getattr(self, name)))
+        for name, unit in (("L1", "metres"), ("L2", "metres"), ("m1", "kilograms"), ("m2", "kilograms")):
+            _check(name, getattr(self, name), getattr(self, name) > 0, f"a finite number > 0 ({unit})")
+        for r_name, l_name in (("r1", "L1"), ("r2", "L2")):
+            value, length = getattr(self, r_name), getattr(self, l_name)
+            _check(r_name, value, 0 <= value <= length,
+                   f"between 0 and {l_name} = {length} (metres from the joint to the centre of mass)")
+        for name in ("b1", "b2"):
+            _check(name, getattr(self, name), getattr(self, name) >= 0, "a finite number >= 0 (N m s/rad)")
+        for name in ("I1", "I2"):
+            _check(name, getattr(self, name), getattr(self, name) > 0,
+                   "a finite number > 0 (kg m^2, about the centre of mass)")
+
+    @property
+    def reach(self) -> tuple[float, float]:
+        """The reachable distances from the base, ``(|L1 - L2|, L1 + L2)`` in m.
+
+        >>> PAPER_ARM.reach
+        (0.0, 0.5)
+        """
+        return abs(self.L1 - self.L2), self.L1 + self.L2
+
+    def coefficients(self) -> tuple[float, ...]:
+        """The arm as a flat tuple of floats, in field order, for compiled kernels.
+
+        Order: ``(L1, L2, r1, r2, m1, m2, b1, b2, g, I1, I2)``.
+        """
+        return (self.L1, self.L2, self.r1, self.r2, self.m1, self.m2,
+                self.b1, self.b2, self.g, self.I1, self.I2)
+
+
+def _number(name: str, value) -> float:
+    """Convert ``value`` to a finite float or raise a ValueError naming the field."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"ArmParams.{name} = {value!r} is not allowed: {name} must be a real number.") from None
+    _check(name, value, math.isfinite(number), "a finite number")
+    return number
+
+
+#: Table 1 of the paper: two equal slender links of 0.25 m and 0.5 kg.
+PAPER_ARM = ArmParams(L1=0.25, L2=0.25, r1=0.125, r2=0.125, m1=0.5, m2=0.5,
+                      b1=0.1, b2=0.1, g=9.81)

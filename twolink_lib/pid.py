@@ -1,0 +1,225 @@
+"""The controller: a discrete PID per joint, with the paper's behaviour by default.
+
+This module owns the control law. :func:`pid_update` is one sample of one
+joint's PID on plain numbers (the compiled simulation kernel calls it
+directly); :class:`PID` keeps the state of one such controller per joint and
+is what a loop you write yourself should use; :class:`PIDOptions` selects the
+variations beyond the paper.
+
+The paper's controller, the default, at sample ``k`` with error
+``e_k = r_k - y_k``:
+
+    E_k = E_{k-1} + e_k dt                 (integral includes the current sample)
+    D_k = (e_k - e_{k-1}) / dt             (derivative of the error, e_{-1} = 0)
+    u_k = clip(Kp e_k + Ki E_k + Kd D_k, u_min, u_max)     (no anti-windup)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba.extending import register_jitable
+
+__all__ = ["PIDOptions", "PID", "pid_update", "ANTI_WINDUP_MODES", "DERIVATIVE_MODES"]
+
+#: ``"none"`` (the paper), ``"clamping"`` (conditional integration: the integral
+#: is frozen while the output is saturated and the error would push it further),
+#: ``"back-calculation"`` (the integral is pulled back by the saturation excess).
+ANTI_WINDUP_MODES = ("none", "clamping", "back-calculation")
+
+#: ``"error"`` (the paper: differentiate r - y) or ``"measurement"``
+#: (differentiate -y only, so a jump in the reference gives no derivative kick).
+DERIVATIVE_MODES = ("error", "measurement")
+
+
+@dataclass(frozen=True)
+class PIDOptions:
+    """Variations of the PID beyond the paper's; the defaults are the paper's.
+
+    Parameters
+    ----------
+    anti_windup : {"none", "clamping", "back-calculation"}
+        How the integral is kept from winding up while the output is clipped.
+    derivative : {"error", "measurement"}
+        What the D term differentiates.
+    derivative_filter : float
+        Time constant ``Tf`` in s of a first-order low-pass on the D term,
+        ``D_k = a D_{k-1} + (1 - a) raw_k`` with ``a = Tf / (Tf + dt)``;
+        0 (the default) means no filter.
+    tracking_gain : float or None
+        Back-calculation gain ``Kb`` in 1/s: each sample the integral changes by
+        ``Kb dt (u_clipped - u) / Ki``. ``None`` means ``1 / dt``, which removes
+        the whole excess in one sample.
+
+    Examples
+    --------
+    >>> PIDOptions()
+    PIDOptions(anti_windup='none', derivative='error', derivative_filter=0.0, tracking_gain=None)
+    >>> PIDOptions(anti_windup="sometimes")
+    Traceback (most recent call last):
+    ...
+    ValueError: PIDOptions.anti_windup = 'sometimes' is not allowed: choose one of 'none', 'clamping', 'back-calculation'.
+    """
+
+    anti_windup: str = "none"
+    derivative: str = "error"
+    derivative_filter: float = 0.0
+    tracking_gain: float | None = None
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("anti_windup", ANTI_WINDUP_MODES), ("derivative", DERIVATIVE_MODES)):
+            if getattr(self, name) not in allowed:
+                choices = ", ".join(repr(a) for a in allowed)
+                raise ValueError(f"PIDOptions.{name} = {getattr(self, name)!r} is not allowed: choose one of {choices}.")
+        if not (math.isfinite(self.derivative_filter) and self.derivative_filter >= 0):
+            raise ValueError(f"PIDOptions.derivative_filter = {self.derivative_filter!r} is not allowed: "
+                             "it must be a time constant >= 0 in seconds (0 means no filter).")
+        if self.tracking_gain is not None and not (math.isfinite(self.tracking_gain) and self.tracking_gain > 0):
+            raise ValueError(f"PIDOptions.tracking_gain = {self.tracking_gain!r} is not allowed: "
+                             "it must be a finite number > 0 in 1/s, or None for 1/dt.")
+
+    def codes(self, dt: float) -> tuple[int, bool, float, float]:
+        """The options as plain numbers for :func:`pid_update`.
+
+        Returns ``(anti_windup_code, on_measurement, filter_coefficient, tracking_gain)``.
+        """
+        tf = self.derivative_filter
+        return (ANTI_WINDUP_MODES.index(self.anti_windup), self.derivative == "measurement",
+                tf / (tf + dt), 1.0 / dt if self.tracking_gain is None else self.tracking_gain)
+
+
+@register_jitable
+def pid_update(error, measured, integral, previous_error, previous_measured, previous_derivative,
+               kp, ki, kd, dt, u_min, u_max, anti_windup_code, on_measurement, filter_coefficient,
+               tracking_gain):
+    """One sample of one joint's PID on plain floats.
+
+    Parameters
+    ----------
+    error : float
+        ``e_k = r_k - y_k``.
+    measured : float
+        ``y_k`` (used when the derivative is on the measurement).
+    integral, previous_error, previous_measured, previous_derivative : float
+        The controller's state after the previous sample.
+    kp, ki, kd : float
+        Gains (N m/rad, N m/(rad s), N m s/rad for a joint).
+    dt : float
+        Sample time in s.
+    u_min, u_max : float
+        Output limits (use ``-inf, inf`` for none).
+    anti_windup_code : int
+        Index into :data:`ANTI_WINDUP_MODES`.
+    on_measurement : bool
+        Differentiate ``-y`` instead of ``e``.
+    filter_coefficient : float
+        ``a`` of the derivative low-pass, 0 for none.
+    tracking_gain : float
+        Back-calculation gain in 1/s.
+
+    Returns
+    -------
+    u, integral, derivative : float
+        The clipped output and the new integral and (filtered) derivative.
+
+    Examples
+    --------
+    The paper's controller, first sample, error 0.1 rad:
+
+    >>> u, E, D = pid_update(0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 40.0, 2.0, 0.01,
+    ...                      -10.0, 10.0, 0, False, 0.0, 100.0)
+    >>> print(f"{u:.2f} {E:.4f} {D:.1f}")   # 20*0.1 + 40*0.001 + 2*10 = 22.04, clipped
+    10.00 0.0010 10.0
+    """
+    new_integral = integral + error * dt
+    if on_measurement:
+        raw = -(measured - previous_measured) / dt
+    else:
+        raw = (error - previous_error) / dt
+    derivative = filter_coefficient * previous_derivative + (1.0 - filter_coefficient) * raw
+    u = kp * error + ki * new_integral + kd * derivative
+    clipped = min(max(u, u_min), u_max)
+    if anti_windup_code == 1 and clipped != u and error * (u - clipped) > 0.0:
+        # Integrating this sample would only drive the output further into the limit.
+        new_integral = integral
+        u = kp * error + ki * new_integral + kd * derivative
+        clipped = min(max(u, u_min), u_max)
+    elif anti_windup_code == 2 and ki > 0.0:
+        new_integral += tracking_gain * dt * (clipped - u) / ki
+    return clipped, new_integral, derivative
+
+
+class PID:
+    """A discrete PID controller for several joints at once, with state.
+
+    Parameters
+    ----------
+    kp, ki, kd : array_like, shape (n_joints,)
+        Per-joint gains, finite and >= 0.
+    dt : float
+        Sample time in s, > 0.
+    limit : float or array_like, shape (n_joints,), optional
+        Symmetric output limit: the output is clipped to ``[-limit, limit]``.
+        ``None`` or ``inf`` means no limit.
+    options : PIDOptions, optional
+        Anti-windup, derivative mode and filter; the default is the paper's controller.
+
+    Examples
+    --------
+    >>> pid = PID(kp=[20, 20], ki=[40, 40], kd=[2, 0.1], dt=0.01, limit=10)
+    >>> pid.step(setpoint=[0.1, 0.1], measured=[0.0, 0.0])
+    array([10.  ,  3.04])
+    >>> pid.step(setpoint=[0.1, 0.1], measured=[0.0, 0.0])   # integral grows, D is zero now
+    array([2.08, 2.08])
+    """
+
+    def __init__(self, kp, ki, kd, dt: float, limit=None, options: PIDOptions = PIDOptions()):
+        self.kp, self.ki, self.kd = (_gains(name, value) for name, value in (("kp", kp), ("ki", ki), ("kd", kd)))
+        if not (self.kp.shape == self.ki.shape == self.kd.shape):
+            raise ValueError(f"kp, ki and kd must have one value per joint each; got shapes "
+                             f"{self.kp.shape}, {self.ki.shape} and {self.kd.shape}.")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt = {dt!r} is not allowed: the sample time must be a finite number > 0 in seconds.")
+        limit = np.inf if limit is None else limit
+        self.limit = np.broadcast_to(np.asarray(limit, dtype=float), self.kp.shape).copy()
+        if np.isnan(self.limit).any() or (self.limit <= 0).any():
+            raise ValueError(f"limit = {limit!r} is not allowed: it must be > 0 (or None for no limit).")
+        self.dt = float(dt)
+        self.options = options
+        self._codes = options.codes(self.dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history: zero integral, zero previous error and derivative."""
+        n = self.kp.shape[0]
+        self.integral = np.zeros(n)
+        self.previous_error = np.zeros(n)
+        self.previous_derivative = np.zeros(n)
+        self.previous_measured = None
+
+    def step(self, setpoint, measured):
+        """Advance one sample and return the output (the clipped torque), shape (n_joints,)."""
+        setpoint = np.asarray(setpoint, dtype=float)
+        measured = np.asarray(measured, dtype=float)
+        if self.previous_measured is None:
+            # No history yet: the derivative on the measurement starts at zero.
+            self.previous_measured = measured.copy()
+        u = np.empty_like(self.kp)
+        for j in range(u.shape[0]):
+            error = setpoint[j] - measured[j]
+            u[j], self.integral[j], self.previous_derivative[j] = pid_update(
+                error, measured[j], self.integral[j], self.previous_error[j], self.previous_measured[j],
+                self.previous_derivative[j], self.kp[j], self.ki[j], self.kd[j], self.dt,
+                -self.limit[j], self.limit[j], *self._codes)
+            self.previous_error[j] = error
+        self.previous_measured = measured.copy()
+        return u
+
+
+def _gains(name: str, value) -> np.ndarray:
+    gains = np.atleast_1d(np.asarray(value, dtype=float))
+    if gains.ndim != 1 or not np.isfinite(gains).all() or (gains < 0).any():
+        raise ValueError(f"{name} = {value!r} is not allowed: gains must be finite numbers >= 0, one per joint.")
+    return gains

@@ -1,0 +1,155 @@
+"""Pictures: the paper's three figures from a result, and the arm itself.
+
+This module owns every plot the library makes. Each function draws on an
+``Axes`` it is given (or makes a new figure) and returns what it drew, so
+notebooks and the dashboard can update the lines in place. It never chooses a
+matplotlib backend: that is the notebook's business.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .arm import ArmParams
+from .kinematics import forward_kinematics
+
+__all__ = ["plot_joint_angles", "plot_torques", "plot_path", "plot_paper_figures", "draw_arm",
+           "arm_points", "DESIRED_STYLE", "ACTUAL_STYLE"]
+
+#: The paper's look: desired signals red and dotted, actual ones solid blue.
+DESIRED_STYLE = {"color": "tab:red", "linestyle": ":", "linewidth": 2.0}
+ACTUAL_STYLE = {"color": "tab:blue", "linestyle": "-", "linewidth": 1.5}
+
+
+def _axes(ax):
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
+    return ax
+
+
+def plot_joint_angles(result, ax=None):
+    """Figure 3 of the paper: desired and actual joint angles against time.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    ax : matplotlib.axes.Axes, optional
+
+    Returns
+    -------
+    list of Line2D
+        ``[theta1_d, theta1, theta2_d, theta2]``.
+    """
+    ax = _axes(ax)
+    lines = []
+    for j, shade in enumerate((1.0, 0.55)):
+        lines += ax.plot(result.t, result.q_des[:, j], label=fr"$\theta_{j + 1}$ desired",
+                         **{**DESIRED_STYLE, "alpha": shade})
+        lines += ax.plot(result.t, result.q[:, j], label=fr"$\theta_{j + 1}$ actual",
+                         **{**ACTUAL_STYLE, "alpha": shade})
+    ax.set(xlabel="time $t$ (s)", ylabel="joint angle (rad)", title="Joint angles")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return lines
+
+
+def plot_torques(result, ax=None, show_limits: bool = True):
+    """Figure 4 of the paper: the joint torques, with the limits as dashed lines.
+
+    Returns
+    -------
+    list of Line2D
+        ``[tau1, tau2]``.
+    """
+    ax = _axes(ax)
+    lines = [ax.step(result.t, result.tau[:, j], where="post", label=fr"$\tau_{j + 1}$")[0] for j in range(2)]
+    limit = result.scenario.torque_limit
+    if show_limits and np.isfinite(limit):
+        for sign in (-1, 1):
+            ax.axhline(sign * limit, color="0.4", linestyle="--", linewidth=1)
+    ax.set(xlabel="time $t$ (s)", ylabel="torque (N m)", title="Joint torques (held between samples)")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return lines
+
+
+def plot_path(result, ax=None):
+    """Figure 5 of the paper: desired and actual end-effector paths in the plane.
+
+    Returns
+    -------
+    list of Line2D
+        ``[desired, actual]``.
+    """
+    ax = _axes(ax)
+    lines = ax.plot(result.xe_d, result.ye_d, label="desired", **DESIRED_STYLE)
+    lines += ax.plot(result.xe, result.ye, label="actual", **ACTUAL_STYLE)
+    ax.set(xlabel="$x$ (m)", ylabel="$y$ (m)", title="End-effector path", aspect="equal")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return lines
+
+
+def plot_paper_figures(result):
+    """The paper's Figures 3, 4 and 5 side by side in one figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> from twolink_lib import paper_scenario, simulate
+    >>> fig = plot_paper_figures(simulate(paper_scenario()))
+    >>> [ax.get_title() for ax in fig.axes]
+    ['Joint angles', 'Joint torques (held between samples)', 'End-effector path']
+    >>> matplotlib.pyplot.close(fig)
+    """
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), layout="constrained")
+    plot_joint_angles(result, axes[0])
+    plot_torques(result, axes[1])
+    plot_path(result, axes[2])
+    return fig
+
+
+def arm_points(q, arm: ArmParams):
+    """Base, elbow and hand positions for joint angles ``q``: shape (3, 2), in m.
+
+    >>> from twolink_lib import PAPER_ARM
+    >>> np.round(arm_points([0.0, np.pi / 2], PAPER_ARM), 3)
+    array([[0.  , 0.  ],
+           [0.25, 0.  ],
+           [0.25, 0.25]])
+    """
+    q = np.asarray(q, dtype=float)
+    elbow = (arm.L1 * np.cos(q[0]), arm.L1 * np.sin(q[0]))
+    return np.array([(0.0, 0.0), elbow, forward_kinematics(q, arm)])
+
+
+def draw_arm(q, arm: ArmParams, ax=None, **style):
+    """Draw the arm at joint angles ``q`` as two links with joints marked.
+
+    Parameters
+    ----------
+    q : array_like, shape (2,)
+        Joint angles in rad.
+    arm : ArmParams
+    ax : matplotlib.axes.Axes, optional
+    **style
+        Passed to ``Axes.plot`` (defaults: black, thick, round joints).
+
+    Returns
+    -------
+    matplotlib.lines.Line2D
+        One line through base, elbow and hand; update it with
+        ``line.set_data(*arm_points(q, arm).T)``.
+    """
+    ax = _axes(ax)
+    points = arm_points(q, arm)
+    style = {"color": "k", "linewidth": 4, "marker": "o", "markersize": 8,
+             "markerfacecolor": "white", "solid_capstyle": "round", **style}
+    (line,) = ax.plot(points[:, 0], points[:, 1], **style)
+    ax.set_aspect("equal")
+    return line
