@@ -1,0 +1,67 @@
+"""Re-execute notebooks from a clean kernel and save them with clean metadata.
+
+Used by `make notebooks` for the lessons and the solutions, which are
+committed executed so that nbval can compare real results. Each notebook runs
+in its own folder; nothing is written unless the whole notebook succeeded, so
+a failing cell never leaves a half-executed file behind. Saved files are
+deterministic: execution counts from 1, no timings, no widget state.
+
+Usage: python tools/execute_notebooks.py FOLDER_OR_NOTEBOOK [...]
+"""
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+TIMEOUT = 300  # seconds per cell
+
+
+def clean(notebook: nbformat.NotebookNode) -> None:
+    """Drop what changes from run to run and is of no use to a reader."""
+    notebook.metadata.pop("widgets", None)
+    notebook.metadata.pop("toc", None)
+    notebook.metadata["kernelspec"] = {"display_name": "Python 3 (ipykernel)", "language": "python",
+                                       "name": "python3"}
+    for cell in notebook.cells:
+        cell.metadata.pop("execution", None)
+        cell.metadata.pop("collapsed", None)
+        cell.metadata.pop("scrolled", None)
+
+
+def execute(path: Path) -> float:
+    notebook = nbformat.read(path, as_version=4)
+    start = time.perf_counter()
+    NotebookClient(notebook, timeout=TIMEOUT, kernel_name="python3",
+                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    elapsed = time.perf_counter() - start
+    clean(notebook)
+    nbformat.write(notebook, path)
+    return elapsed
+
+
+def main(arguments: list[str]) -> int:
+    os.environ.setdefault("PYTHONHASHSEED", "0")
+    paths = []
+    for argument in arguments:
+        target = Path(argument)
+        paths += sorted(target.glob("*.ipynb")) if target.is_dir() else [target]
+    total = 0.0
+    for path in paths:
+        print(f"executing {path} ...", end=" ", flush=True)
+        try:
+            elapsed = execute(path)
+        except Exception as error:  # report which notebook failed, keep the file as it was
+            print(f"FAILED, file left unchanged:\n{type(error).__name__}: {error}")
+            return 1
+        total += elapsed
+        print(f"{elapsed:.1f} s")
+    print(f"{len(paths)} notebook(s) executed in {total:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
