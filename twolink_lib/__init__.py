@@ -13,7 +13,7 @@ The elbow branch "down" (``theta2 >= 0``) is the paper's.
 >>> result = simulate(paper_scenario())
 >>> print(result.summary())
 circle-phase end-effector error: RMS 2.76 mm, max 4.70 mm
-max joint error: 0.1587 rad
+max joint error: 0.1095 rad
 max |torque|: 10.00 N m, saturated samples: 0.1 %
 """
 

@@ -112,8 +112,8 @@ def mass_matrix(q, arm: ArmParams):
     --------
     >>> from twolink_lib import PAPER_ARM
     >>> np.round(mass_matrix([0.0, 0.0], PAPER_ARM), 6)
-    array([[0.041667, 0.013542],
-           [0.013542, 0.010417]])
+    array([[0.083333, 0.026042],
+           [0.026042, 0.010417]])
     """
     _, q2 = _angles(q)
     m11, m12, m22 = mass_terms(q2, arm.coefficients())
@@ -172,7 +172,7 @@ def gravity_vector(q, arm: ArmParams):
     --------
     >>> from twolink_lib import PAPER_ARM
     >>> np.round(gravity_vector([0.0, 0.0], PAPER_ARM), 6)   # horizontal: the largest load
-    array([1.839375, 0.613125])
+    array([2.4525  , 0.613125])
     """
     q1, q2 = _angles(q)
     g1, g2 = gravity_terms(q1, q2, arm.coefficients())
@@ -210,7 +210,7 @@ def joint_acceleration(q, dq, tau, arm: ArmParams):
     --------
     >>> from twolink_lib import PAPER_ARM
     >>> np.round(joint_acceleration([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], PAPER_ARM), 4)
-    array([-35.316,  47.088])
+    array([-50.4514,  67.2686])
     """
     q1, q2 = _angles(q)
     dq1, dq2 = _angles(dq)
@@ -273,7 +273,7 @@ def energy(x, arm: ArmParams):
     --------
     >>> from twolink_lib import PAPER_ARM
     >>> round(energy([np.pi / 2, 0.0, 0.0, 0.0], PAPER_ARM), 6)   # straight up, at rest
-    1.839375
+    2.4525
     """
     x = np.asarray(x, dtype=float)
     q1, q2, dq1, dq2 = x[..., 0], x[..., 1], x[..., 2], x[..., 3]

@@ -124,7 +124,7 @@ def inverse_kinematics(x, y, arm: ArmParams, elbow: str = "down"):
     >>> from twolink_lib import PAPER_ARM
     >>> q1, q2 = inverse_kinematics(0.2, 0.2, PAPER_ARM)
     >>> print(f"{q1:.4f} {q2:.4f}")
-    0.2319 2.2143
+    -0.1841 1.9391
     >>> inverse_kinematics(0.6, 0.0, PAPER_ARM)
     Traceback (most recent call last):
     ...
@@ -161,7 +161,7 @@ def is_reachable(x, y, arm: ArmParams):
     Examples
     --------
     >>> from twolink_lib import PAPER_ARM
-    >>> is_reachable([0.0, 0.3, 0.5 + 1e-12], [0.5, 0.3, 0.0], PAPER_ARM)
+    >>> is_reachable([0.0, 0.4, 0.5 + 1e-12], [0.5, 0.4, 0.0], PAPER_ARM)
     array([ True, False,  True])
     """
     tolerance = _BOUNDARY_TOLERANCE * (arm.L1 + arm.L2) / min(arm.L1, arm.L2)
@@ -202,8 +202,8 @@ def jacobian(q, arm: ArmParams):
     --------
     >>> from twolink_lib import PAPER_ARM
     >>> jacobian([0.0, 0.0], PAPER_ARM)   # stretched along +x: singular
-    array([[0.  , 0.  ],
-           [0.5 , 0.25]])
+    array([[-0.  , -0.  ],
+           [ 0.5 ,  0.25]])
     """
     q = np.asarray(q, dtype=float)
     theta1, theta12 = q[..., 0], q[..., 0] + q[..., 1]

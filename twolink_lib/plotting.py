@@ -43,11 +43,10 @@ def plot_joint_angles(result, ax=None):
     """
     ax = _axes(ax)
     lines = []
-    for j, shade in enumerate((1.0, 0.55)):
-        lines += ax.plot(result.t, result.q_des[:, j], label=fr"$\theta_{j + 1}$ desired",
-                         **{**DESIRED_STYLE, "alpha": shade})
+    for j, colour in enumerate((ACTUAL_STYLE["color"], "tab:green")):
+        lines += ax.plot(result.t, result.q_des[:, j], label=fr"$\theta_{j + 1}$ desired", **DESIRED_STYLE)
         lines += ax.plot(result.t, result.q[:, j], label=fr"$\theta_{j + 1}$ actual",
-                         **{**ACTUAL_STYLE, "alpha": shade})
+                         **{**ACTUAL_STYLE, "color": colour})
     ax.set(xlabel="time $t$ (s)", ylabel="joint angle (rad)", title="Joint angles")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.3)

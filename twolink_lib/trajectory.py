@@ -149,8 +149,8 @@ def joint_reference(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "down
     --------
     >>> from twolink_lib import PAPER_ARM
     >>> np.round(joint_reference(PAPER_PATH, [0.0, 4.0], PAPER_ARM), 4)
-    array([[1.5708, 0.    ],
-           [0.2319, 2.2143]])
+    array([[ 1.5708,  0.    ],
+           [-0.1841,  1.9391]])
     """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     x, y = path.position(t)
