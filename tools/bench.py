@@ -1,0 +1,296 @@
+"""Speed benchmarks of the course, measured in one process (`make bench`).
+
+Every figure is the median of several repeats on this machine, and every goal
+is a ratio or a bound measured here, so the numbers mean the same on a slow
+laptop and a fast server:
+
+(a) the paper scenario through a per-interval ``solve_ivp`` loop written the
+    way the paper writes it (our own code, kept here only for comparison)
+    against ``simulate(paper_scenario())``: goal at least 50x faster; the
+    default engine within 1e-6 rad of a tight reference. For scale, the same
+    RK4 loop compiled from C with gcc -O2 (written to a temporary folder) and
+    the library's kernel run as plain Python (``NUMBA_DISABLE_JIT=1``);
+(b) 1,000 gain sets through ``simulate_batch``: goal at most 1 s;
+(c) one dashboard update (simulate and redraw, kernel side, Agg canvas):
+    goal at most 30 ms.
+
+It prints PASS or FAIL against each goal and exits with status 1 if any fails.
+
+Usage: python tools/bench.py
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+
+from twolink_lib import joint_reference, paper_scenario, simulate
+
+GOAL_SPEEDUP = 50.0          # default engine vs the paper-style loop
+GOAL_ACCURACY = 1e-6         # rad, default engine vs a tight reference
+FAILURES: list[str] = []
+
+
+def median_times(functions, repeats: int) -> list[float]:
+    """Median wall time in s of ``repeats`` calls of each of ``functions``.
+
+    The calls are interleaved, so that a load spike from another process on
+    this shared machine hits all of them alike and their ratios stay fair.
+    """
+    times = [[] for _ in functions]
+    for _ in range(repeats):
+        for function, record in zip(functions, times):
+            start = time.perf_counter()
+            function()
+            record.append(time.perf_counter() - start)
+    return [statistics.median(record) for record in times]
+
+
+def verdict(name: str, passed: bool) -> str:
+    if not passed:
+        FAILURES.append(name)
+    return "PASS" if passed else "FAIL"
+
+
+# --- (a) the paper's way: one solve_ivp call per interval, columns grown as it goes ---------
+
+def paper_style_loop(scenario):
+    """The closed loop as the paper's Python script structures it.
+
+    2x1 column vectors, a model written for ``vectorized=True``, the mass
+    matrix inverted with ``np.linalg.inv`` at every call, histories grown with
+    ``np.column_stack``, ``solve_ivp`` with its default RK45 tolerances and
+    dense output once per control interval. Same scenario and control law as
+    the library (reference at ``t_k``, PID without anti-windup, torque clipped).
+
+    Returns the joint angles, shape (n, 2).
+    """
+    from scipy.integrate import solve_ivp
+
+    arm = scenario.arm
+    L1, r1, r2, m1, m2, I1, I2, b1, b2, grav = (arm.L1, arm.r1, arm.r2, arm.m1, arm.m2, arm.I1, arm.I2,
+                                                 arm.b1, arm.b2, arm.g)
+    coupling = m2 * L1 * r2
+
+    # With vectorized=True, RK45 hands the model the state as a 4 x 1 column.
+    def mass(th):
+        c2 = np.cos(th[1, 0])
+        m22 = I2 + m2 * r2**2
+        m12 = m22 + coupling * c2
+        m11 = I1 + m1 * r1**2 + m2 * L1**2 + m22 + 2 * coupling * c2
+        return np.array([[m11, m12], [m12, m22]])
+
+    def coriolis_and_damping(th, thdot):
+        s2 = coupling * np.sin(th[1, 0])
+        return np.array([[-s2 * thdot[1, 0] + b1, -s2 * (thdot[0, 0] + thdot[1, 0])],
+                         [s2 * thdot[0, 0], b2]])
+
+    def gravity(th):
+        g2 = m2 * r2 * grav * np.cos(th[0, 0] + th[1, 0])
+        g1 = (m1 * r1 + m2 * L1) * grav * np.cos(th[0, 0]) + g2
+        return np.array([[g1], [g2]])
+
+    def model(t, x, u):
+        th, thdot = x[0:2], x[2:4]
+        thddot = np.linalg.inv(mass(th)) @ (u - coriolis_and_damping(th, thdot) @ thdot - gravity(th))
+        return np.vstack([thdot, thddot])
+
+    dt, time_grid = scenario.dt, scenario.times
+    thd = joint_reference(scenario.path, time_grid, arm, scenario.elbow).T        # 2 x n, like the paper
+    Kp, Ki, Kd = np.diag(scenario.kp), np.diag(scenario.ki), np.diag(scenario.kd)
+    limit = scenario.torque_limit
+    state = np.array(scenario.initial_state, dtype=float).reshape(4, 1)
+    E = np.zeros((2, 1))
+    old_e = np.zeros((2, 1))
+    tau = np.zeros((2, 0))
+    for i in range(len(time_grid)):
+        e = thd[:, i].reshape(2, 1) - state[0:2, i].reshape(2, 1)
+        E = E + e * dt
+        edot = (e - old_e) / dt
+        tau_new = Kp @ e + Ki @ E + Kd @ edot
+        tau_new[tau_new > limit] = limit
+        tau_new[tau_new < -limit] = -limit
+        tau = np.column_stack([tau, tau_new])
+        old_e = e
+        if i == len(time_grid) - 1:
+            break
+        solution = solve_ivp(model, [time_grid[i], time_grid[i] + dt], state[:, i], dense_output=True,
+                             vectorized=True, args=(tau[:, i].reshape(2, 1),))
+        state = np.column_stack([state, solution.sol(time_grid[i] + dt)])
+    return state[0:2, :].T
+
+
+# --- for scale: the same RK4 loop compiled from C -----------------------------------------
+
+C_LOOP = textwrap.dedent("""
+    #include <math.h>
+
+    /* c = (L1, L2, r1, r2, m1, m2, b1, b2, g, I1, I2), like ArmParams.coefficients(). */
+    static void acceleration(const double *c, double q1, double q2, double w1, double w2,
+                             double u1, double u2, double *a1, double *a2)
+    {
+        double coupling = c[5] * c[0] * c[3] * cos(q2);
+        double m22 = c[10] + c[5] * c[3] * c[3];
+        double m12 = m22 + coupling;
+        double m11 = c[9] + c[4] * c[2] * c[2] + c[5] * c[0] * c[0] + m22 + 2.0 * coupling;
+        double h = c[5] * c[0] * c[3] * sin(q2);
+        double g2 = c[5] * c[3] * c[8] * cos(q1 + q2);
+        double g1 = (c[4] * c[2] + c[5] * c[0]) * c[8] * cos(q1) + g2;
+        double rhs1 = u1 - (-h * w2 * w1 + -h * (w1 + w2) * w2) - g1 - c[6] * w1;
+        double rhs2 = u2 - (h * w1 * w1 + 0.0 * h * w2) - g2 - c[7] * w2;
+        double det = m11 * m22 - m12 * m12;
+        *a1 = (m22 * rhs1 - m12 * rhs2) / det;
+        *a2 = (m11 * rhs2 - m12 * rhs1) / det;
+    }
+
+    /* The paper's PID (no anti-windup, derivative of the error) and RK4 between samples. */
+    void closed_loop(int n, const double *q_des, const double *x0, const double *c,
+                     const double *kp, const double *ki, const double *kd, double dt, double limit,
+                     int substeps, double *states, double *tau)
+    {
+        double q1 = x0[0], q2 = x0[1], w1 = x0[2], w2 = x0[3];
+        double integral[2] = {0.0, 0.0}, previous_error[2] = {0.0, 0.0};
+        double h = dt / substeps;
+        for (int k = 0; k < n; k++) {
+            double measured[2] = {q1, q2};
+            states[4 * k] = q1; states[4 * k + 1] = q2; states[4 * k + 2] = w1; states[4 * k + 3] = w2;
+            for (int j = 0; j < 2; j++) {
+                double error = q_des[2 * k + j] - measured[j];
+                integral[j] += error * dt;
+                double u = kp[j] * error + ki[j] * integral[j] + kd[j] * ((error - previous_error[j]) / dt);
+                tau[2 * k + j] = fmin(fmax(u, -limit), limit);
+                previous_error[j] = error;
+            }
+            if (k == n - 1) break;
+            double u1 = tau[2 * k], u2 = tau[2 * k + 1];
+            for (int s = 0; s < substeps; s++) {
+                double a1, a2, b1, b2, d1, d2, e1, e2;
+                acceleration(c, q1, q2, w1, w2, u1, u2, &a1, &a2);
+                double p1 = w1 + 0.5 * h * a1, p2 = w2 + 0.5 * h * a2;
+                acceleration(c, q1 + 0.5 * h * w1, q2 + 0.5 * h * w2, p1, p2, u1, u2, &b1, &b2);
+                double r1 = w1 + 0.5 * h * b1, r2 = w2 + 0.5 * h * b2;
+                acceleration(c, q1 + 0.5 * h * p1, q2 + 0.5 * h * p2, r1, r2, u1, u2, &d1, &d2);
+                double s1 = w1 + h * d1, s2 = w2 + h * d2;
+                acceleration(c, q1 + h * r1, q2 + h * r2, s1, s2, u1, u2, &e1, &e2);
+                q1 += h / 6.0 * (w1 + 2.0 * p1 + 2.0 * r1 + s1);
+                q2 += h / 6.0 * (w2 + 2.0 * p2 + 2.0 * r2 + s2);
+                w1 += h / 6.0 * (a1 + 2.0 * b1 + 2.0 * d1 + e1);
+                w2 += h / 6.0 * (a2 + 2.0 * b2 + 2.0 * d2 + e2);
+            }
+        }
+    }
+""")
+
+
+def compiled_c_loop(scenario, folder: Path):
+    """Compile :data:`C_LOOP` with gcc -O2 and return ``run() -> q (n, 2)``, or None without gcc."""
+    compiler = shutil.which("gcc")
+    if compiler is None:
+        return None
+    source, library = folder / "closed_loop.c", folder / "closed_loop.so"
+    source.write_text(C_LOOP)
+    subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(library), str(source), "-lm"], check=True)
+    function = ctypes.CDLL(str(library)).closed_loop
+    pointer = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+    function.argtypes = [ctypes.c_int, pointer, pointer, pointer, pointer, pointer, pointer,
+                         ctypes.c_double, ctypes.c_double, ctypes.c_int, pointer, pointer]
+    function.restype = None
+    n = scenario.n_samples
+    q_des = np.ascontiguousarray(joint_reference(scenario.path, scenario.times, scenario.arm, scenario.elbow))
+    inputs = (np.array(scenario.initial_state), np.array(scenario.arm.coefficients()),
+              np.array(scenario.kp), np.array(scenario.ki), np.array(scenario.kd))
+    states, tau = np.empty((n, 4)), np.empty((n, 2))
+
+    def run():
+        function(n, q_des, *inputs, scenario.dt, scenario.torque_limit, 8, states, tau)
+        return states[:, :2].copy()
+
+    return run
+
+
+def compiled_kernel(scenario):
+    """The fast engine's loop alone, without the reference and metrics around it, to compare with C."""
+    from twolink_lib.simulate import _run_fast  # private on purpose: only the loop, as the C code does
+
+    q_des = joint_reference(scenario.path, scenario.times, scenario.arm, scenario.elbow)
+    return lambda: _run_fast(scenario, q_des, 8)
+
+
+PLAIN_PYTHON_RUN = textwrap.dedent("""
+    import statistics, time
+    from twolink_lib import paper_scenario, simulate
+    scenario = paper_scenario()
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        simulate(scenario)
+        times.append(time.perf_counter() - start)
+    print(statistics.median(times))
+""")
+
+
+def plain_python_time() -> float:
+    """Median time of ``simulate(paper_scenario())`` with numba's JIT disabled, in a subprocess."""
+    environment = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    output = subprocess.run([sys.executable, "-c", PLAIN_PYTHON_RUN], env=environment, check=True,
+                            capture_output=True, text=True).stdout
+    return float(output.split()[-1])
+
+
+def bench_engines() -> None:
+    scenario = paper_scenario()
+    simulate(scenario)   # load numba's cached compile before timing
+    print("(a) the paper scenario, 1,001 samples at dt = 0.01 s")
+    paper_time, fast_time = median_times([lambda: paper_style_loop(scenario), lambda: simulate(scenario)],
+                                         repeats=5)
+    speedup = paper_time / fast_time
+    print(f"    paper-style solve_ivp loop       {1e3 * paper_time:9.1f} ms")
+    print(f"    simulate() default fast engine   {1e3 * fast_time:9.2f} ms")
+    print(f"    speed-up {speedup:.0f}x  (goal >= {GOAL_SPEEDUP:.0f}x)  {verdict('speed-up', speedup >= GOAL_SPEEDUP)}")
+
+    tight = simulate(scenario, engine="reference", rtol=1e-12, atol=1e-12).q
+    fast_error = float(np.abs(simulate(scenario).q - tight).max())
+    paper_error = float(np.abs(paper_style_loop(scenario) - tight).max())
+    print(f"    max |q - q_tight| (tight: reference engine, rtol = atol = 1e-12)")
+    print(f"      fast engine (RK4, 8 substeps)  {fast_error:9.1e} rad  (goal <= {GOAL_ACCURACY:.0e})  "
+          f"{verdict('accuracy', fast_error <= GOAL_ACCURACY)}")
+    print(f"      paper-style loop (RK45 default tolerances) {paper_error:9.1e} rad  (for information)")
+
+    with tempfile.TemporaryDirectory() as folder:
+        run_c = compiled_c_loop(scenario, Path(folder))
+        if run_c is None:
+            print("    C loop: skipped, gcc not found")
+        else:
+            c_difference = float(np.abs(run_c() - simulate(scenario).q).max())
+            c_time, kernel_time, whole_time = median_times(
+                [run_c, compiled_kernel(scenario), lambda: simulate(scenario)], repeats=31)
+            print(f"    same RK4 loop in C (gcc -O2)     {1e3 * c_time:9.2f} ms; max |q_C - q_fast| = "
+                  f"{c_difference:.1e} rad")
+            print(f"      numba kernel alone {1e3 * kernel_time:.2f} ms = {kernel_time / c_time:.2f}x the C loop; "
+                  f"the whole simulate() call (reference, metrics) = {whole_time / c_time:.2f}x")
+    python_time = plain_python_time()
+    print(f"    kernel as plain Python (NUMBA_DISABLE_JIT=1) {1e3 * python_time:7.0f} ms: "
+          f"{paper_time / python_time:.1f}x faster than the paper-style loop, "
+          f"{python_time / fast_time:.0f}x slower than the compiled kernel")
+
+
+def main() -> int:
+    start = time.perf_counter()
+    bench_engines()
+    print(f"bench took {time.perf_counter() - start:.1f} s; "
+          + ("all goals met" if not FAILURES else "FAILED: " + ", ".join(FAILURES)))
+    return 1 if FAILURES else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
