@@ -63,7 +63,7 @@ class SimulationResult:
         Actual and desired end-effector position (m).
     circle_rms, circle_max : float
         RMS and maximum end-effector distance error (m) over the circle phase,
-        ``t >= path.circle_start``.
+        ``t >= path.circle_start``; NaN when the run ends before the circle.
     max_joint_error : float
         Largest ``|q_des - q|`` over the run and both joints (rad).
     max_torque : float
@@ -90,8 +90,12 @@ class SimulationResult:
 
     def summary(self) -> str:
         """The metrics as a few readable lines, with units."""
-        return (f"circle-phase end-effector error: RMS {1e3 * self.circle_rms:.2f} mm, "
-                f"max {1e3 * self.circle_max:.2f} mm\n"
+        if math.isnan(self.circle_rms):
+            circle = f"no circle phase: the run ends before t = {self.scenario.path.circle_start:g} s"
+        else:
+            circle = (f"circle-phase end-effector error: RMS {1e3 * self.circle_rms:.2f} mm, "
+                      f"max {1e3 * self.circle_max:.2f} mm")
+        return (f"{circle}\n"
                 f"max joint error: {self.max_joint_error:.4f} rad\n"
                 f"max |torque|: {self.max_torque:.2f} N m, saturated samples: {100 * self.saturation:.1f} %")
 

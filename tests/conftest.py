@@ -1,0 +1,38 @@
+"""Shared fixtures: the paper's arm and scenario, an arm with unequal links, a seeded generator."""
+
+import numpy as np
+import pytest
+
+from twolink_lib import PAPER_ARM, ArmParams, paper_scenario, simulate
+
+
+@pytest.fixture(scope="session")
+def paper_arm():
+    return PAPER_ARM
+
+
+@pytest.fixture(scope="session")
+def unequal_arm():
+    """Links of different length and mass, so no equal-link symmetry can hide a typo."""
+    return ArmParams(L1=0.4, L2=0.25, r1=0.15, r2=0.1, m1=1.2, m2=0.6, b1=0.05, b2=0.02)
+
+
+@pytest.fixture(scope="session", params=["paper", "unequal"])
+def any_arm(request, paper_arm, unequal_arm):
+    return paper_arm if request.param == "paper" else unequal_arm
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20261212)
+
+
+@pytest.fixture(scope="session")
+def paper_result():
+    return simulate(paper_scenario())
+
+
+@pytest.fixture(scope="session")
+def reference_result():
+    """The paper scenario through solve_ivp at tight tolerances (about 1 s)."""
+    return simulate(paper_scenario(), engine="reference", rtol=1e-12, atol=1e-12)

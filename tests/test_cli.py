@@ -1,0 +1,50 @@
+"""The command line: a CSV round trip at full precision and one-line errors."""
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from twolink_lib.cli import CSV_COLUMNS, main
+
+
+def run(*arguments, cwd):
+    return subprocess.run([sys.executable, "-m", "twolink_lib", *arguments], cwd=cwd,
+                          capture_output=True, text=True)
+
+
+def test_csv_round_trip_is_exact(tmp_path, paper_result):
+    completed = run("simulate", "--scenario", "paper", "--csv", "out.csv", "--plot", "out.png", cwd=tmp_path)
+    assert completed.returncode == 0, completed.stderr
+    assert "RMS 2.76 mm, max 4.70 mm" in completed.stdout
+    with open(tmp_path / "out.csv", newline="") as handle:
+        rows = list(csv.reader(handle))
+    assert tuple(rows[0]) == CSV_COLUMNS
+    data = np.array(rows[1:], dtype=float)
+    assert data.shape == (1001, 13)
+    expected = np.column_stack([paper_result.t, paper_result.q, paper_result.dq, paper_result.q_des,
+                                paper_result.tau, paper_result.xe, paper_result.ye,
+                                paper_result.xe_d, paper_result.ye_d])
+    assert np.array_equal(data, expected)  # bit for bit: full double precision
+    assert (tmp_path / "out.png").stat().st_size > 10_000
+
+
+def test_reference_engine_from_the_command_line(tmp_path):
+    assert main(["simulate", "--csv", str(tmp_path / "r.csv"), "--engine", "reference"]) == 0
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["simulate", "--scenario", "moon", "--csv", "x.csv"], "invalid choice: 'moon'"),
+    (["simulate", "--engine", "ode45", "--csv", "x.csv"], "invalid choice: 'ode45'"),
+    (["simulate"], "required: --csv"),
+    (["simulate", "--csv", "no/such/folder/x.csv"], "does not exist"),
+    (["simulate", "--csv", "x.csv", "--colour"], "unrecognized arguments: --colour"),
+    ([], "required: command"),
+])
+def test_bad_arguments_exit_2_with_one_line(tmp_path, arguments, message):
+    completed = run(*arguments, cwd=tmp_path)
+    assert completed.returncode == 2
+    assert message in completed.stderr
+    assert completed.stderr.count("\n") == 1 and "Traceback" not in completed.stderr

@@ -1,0 +1,104 @@
+"""The discrete PID against hand computations, saturation and every option."""
+
+import math
+
+import numpy as np
+import pytest
+
+from twolink_lib import PID, PIDOptions
+
+
+def paper_pid(**kwargs):
+    return PID(kp=[20, 20], ki=[40, 40], kd=[2, 0.1], dt=0.01, limit=10, **kwargs)
+
+
+def test_paper_law_by_hand():
+    pid = paper_pid()
+    # Sample 0: e = (0.02, -0.02); E = e dt; D = (e - 0) / dt.
+    u0 = pid.step([0.02, -0.02], [0.0, 0.0])
+    assert u0 == pytest.approx([20 * 0.02 + 40 * 0.0002 + 2 * 2.0, 20 * -0.02 + 40 * -0.0002 + 0.1 * -2.0])
+    # Sample 1: e = (0.01, -0.02); E = (0.0003, -0.0004); D = (-1, 0).
+    u1 = pid.step([0.01, -0.02], [0.0, 0.0])
+    assert u1 == pytest.approx([0.2 + 0.012 - 2.0, -0.4 - 0.016 + 0.0])
+
+
+def test_output_is_clipped_both_ways():
+    pid = paper_pid()
+    assert pid.step([1.0, -1.0], [0.0, 0.0]) == pytest.approx([10.0, -10.0])
+
+
+def test_no_limit_means_unclipped():
+    pid = PID(kp=[100], ki=[0], kd=[0], dt=0.01)
+    assert pid.step([1.0], [0.0]) == pytest.approx([100.0])
+
+
+def test_paper_default_winds_up_and_clamping_does_not():
+    def pi_controller(**kwargs):
+        return PID(kp=[20, 20], ki=[40, 40], kd=[0, 0], dt=0.01, limit=10, **kwargs)
+
+    plain, clamped = pi_controller(), pi_controller(options=PIDOptions(anti_windup="clamping"))
+    for _ in range(200):
+        plain.step([1.0, 1.0], [0.0, 0.0])
+        clamped.step([1.0, 1.0], [0.0, 0.0])
+    assert plain.integral[0] == pytest.approx(2.0)  # 200 samples of e dt = 0.01
+    assert clamped.integral[0] < 0.01
+    # When the error reverses, the wound-up integral keeps the plain PID pushing the wrong way.
+    assert plain.step([-0.05, -0.05], [0.0, 0.0])[0] == pytest.approx(10.0)
+    assert clamped.step([-0.05, -0.05], [0.0, 0.0])[0] < 0
+
+
+def test_back_calculation_pulls_the_integral_to_the_limit():
+    pid = PID(kp=[5], ki=[40], kd=[0], dt=0.01, limit=10, options=PIDOptions(anti_windup="back-calculation"))
+    for _ in range(100):
+        u = pid.step([1.0], [0.0])
+    # With the default gain 1/dt the unclipped output lands exactly on the limit: 5 + 40 E = 10.
+    assert u == pytest.approx([10.0])
+    assert pid.integral[0] == pytest.approx(5.0 / 40.0)
+
+
+def test_derivative_on_measurement_has_no_setpoint_kick():
+    on_error = PID(kp=[0], ki=[0], kd=[1], dt=0.01)
+    on_measurement = PID(kp=[0], ki=[0], kd=[1], dt=0.01, options=PIDOptions(derivative="measurement"))
+    assert on_error.step([1.0], [0.0]) == pytest.approx([100.0])
+    assert on_measurement.step([1.0], [0.0]) == pytest.approx([0.0])
+    # A moving measurement is differentiated with a minus sign.
+    assert on_measurement.step([1.0], [0.02]) == pytest.approx([-2.0])
+
+
+def test_derivative_filter_is_first_order_low_pass():
+    tf, dt = 0.03, 0.01
+    pid = PID(kp=[0], ki=[0], kd=[1], dt=dt, options=PIDOptions(derivative_filter=tf))
+    a = tf / (tf + dt)
+    outputs = [pid.step([1.0], [0.0])[0] for _ in range(3)]
+    assert outputs == pytest.approx([(1 - a) * 100, a * (1 - a) * 100, a * a * (1 - a) * 100])
+
+
+def test_reset_forgets_history():
+    pid = paper_pid()
+    first = pid.step([0.1, 0.1], [0.0, 0.0])
+    pid.step([0.3, 0.1], [0.0, 0.0])
+    pid.reset()
+    assert pid.step([0.1, 0.1], [0.0, 0.0]) == pytest.approx(first)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(kp=[-1, 1]), "gains must be finite numbers >= 0"),
+    (dict(ki=[math.nan, 1]), "gains must be finite numbers >= 0"),
+    (dict(kd=[1, 1, 1]), "one value per joint"),
+    (dict(dt=0.0), "sample time must be a finite number > 0"),
+    (dict(limit=-5), "must be > 0"),
+])
+def test_bad_construction(kwargs, match):
+    arguments = dict(kp=[1, 1], ki=[1, 1], kd=[1, 1], dt=0.01, limit=10) | kwargs
+    with pytest.raises(ValueError, match=match):
+        PID(**arguments)
+
+
+def test_options_validation():
+    with pytest.raises(ValueError, match="derivative_filter"):
+        PIDOptions(derivative_filter=-0.1)
+    with pytest.raises(ValueError, match="choose one of 'error', 'measurement'"):
+        PIDOptions(derivative="setpoint")
+    with pytest.raises(ValueError, match="tracking_gain"):
+        PIDOptions(tracking_gain=0.0)
+    assert np.isclose(PIDOptions(derivative_filter=0.01).codes(0.01)[2], 0.5)

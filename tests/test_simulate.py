@@ -1,0 +1,119 @@
+"""The closed loop: the paper's result, the two engines, sample-and-hold, failures."""
+
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from twolink_lib import PIDOptions, Scenario, SimulationError, paper_scenario, simulate
+
+
+def test_paper_scenario_reproduces_published_metrics(paper_result):
+    assert round(1e3 * paper_result.circle_rms, 2) == 2.76
+    assert round(1e3 * paper_result.circle_max, 2) == 4.70
+    # Joint 1 saturates for exactly one sample, at the start.
+    saturated = np.abs(paper_result.tau) >= 10.0
+    assert saturated.sum() == 1 and saturated[1, 0]
+    assert paper_result.saturation == pytest.approx(1 / 1001)
+    assert paper_result.max_torque == pytest.approx(10.0)
+
+
+def test_result_layout(paper_result):
+    n = 1001
+    assert paper_result.t.shape == (n,) and paper_result.t[0] == 0.0 and paper_result.t[-1] == pytest.approx(10.0)
+    for name in ("q", "dq", "q_des", "tau"):
+        assert getattr(paper_result, name).shape == (n, 2), name
+    for name in ("xe", "ye", "xe_d", "ye_d"):
+        assert getattr(paper_result, name).shape == (n,), name
+    assert np.allclose(paper_result.q[0], [math.pi / 2, 0.0])
+
+
+def test_engines_agree_to_a_micro_radian(paper_result, reference_result):
+    assert np.abs(paper_result.q - reference_result.q).max() < 1e-6
+    assert np.abs(paper_result.dq - reference_result.dq).max() < 1e-4
+    assert reference_result.circle_rms == pytest.approx(paper_result.circle_rms, rel=1e-5)
+
+
+def test_torque_is_held_over_each_interval(paper_result):
+    """Integrating one interval by hand from row k with tau[k] lands on row k + 1."""
+    from scipy.integrate import solve_ivp
+
+    from twolink_lib import state_derivative
+
+    arm = paper_result.scenario.arm
+    for k in (0, 1, 250, 700):
+        x = np.concatenate([paper_result.q[k], paper_result.dq[k]])
+        step = solve_ivp(state_derivative, (0, 0.01), x, args=(paper_result.tau[k], arm),
+                         method="DOP853", rtol=1e-12, atol=1e-12)
+        assert np.allclose(step.y[:2, -1], paper_result.q[k + 1], atol=1e-8)
+
+
+def test_reference_is_sampled_at_t_k_not_one_step_late(paper_result):
+    pid_error_0 = paper_result.q_des[1] - paper_result.q[1]
+    # Row 1 uses the reference at t = 0.01 s (0.1095 rad on joint 2), not the one at t = 0.
+    assert pid_error_0[1] == pytest.approx(0.1095, abs=1e-4)
+
+
+def test_pid_options_run_on_both_engines():
+    scenario = dataclasses.replace(paper_scenario(), t_final=2.0, ki=(200.0, 200.0),
+                                   pid=PIDOptions(anti_windup="back-calculation", derivative="measurement",
+                                                  derivative_filter=0.02))
+    fast = simulate(scenario)
+    reference = simulate(scenario, engine="reference")
+    # Saturating 23 % of the time makes the torque jump often, so allow a little more than 1e-6.
+    assert fast.saturation > 0.2
+    assert np.abs(fast.q - reference.q).max() < 1e-5
+    assert np.abs(fast.tau - reference.tau).max() < 1e-4
+
+
+def test_divergence_is_reported_with_time_and_cause():
+    wild = dataclasses.replace(paper_scenario(), kp=(1e5, 1e5), kd=(1e3, 1e3), torque_limit=math.inf)
+    with pytest.raises(SimulationError, match=r"diverged at t = \d+\.\d{3} s: there is no torque limit"):
+        simulate(wild)
+
+
+def test_too_aggressive_gains_name_the_sample_time():
+    aggressive = dataclasses.replace(paper_scenario(), kd=(50.0, 50.0), torque_limit=1e6)
+    with pytest.raises(SimulationError, match="too high for dt = 0.01 s"):
+        simulate(aggressive)
+
+
+def test_bad_engine_and_substeps():
+    with pytest.raises(ValueError, match="choose 'fast' or 'reference'"):
+        simulate(paper_scenario(), engine="ode45")
+    with pytest.raises(ValueError, match="substeps"):
+        simulate(paper_scenario(), substeps=0)
+    with pytest.raises(TypeError, match="needs a Scenario"):
+        simulate({"dt": 0.01})
+
+
+def test_scenario_validation():
+    with pytest.raises(ValueError, match="dt = 0.0 is not allowed"):
+        Scenario(dt=0.0)
+    with pytest.raises(ValueError, match="t_final = -1.0 is not allowed"):
+        Scenario(t_final=-1.0)
+    with pytest.raises(ValueError, match="whole number of samples"):
+        Scenario(t_final=1.005, dt=0.01)
+    with pytest.raises(ValueError, match="gains must be finite numbers >= 0"):
+        Scenario(kp=(20.0, -1.0))
+    with pytest.raises(ValueError, match="elbow"):
+        Scenario(elbow="left")
+    assert Scenario(kp=5).kp == (5.0, 5.0)
+    assert dataclasses.replace(paper_scenario(), dt=0.005).n_samples == 2001
+
+
+def test_same_code_runs_without_the_compiler():
+    """NUMBA_DISABLE_JIT=1 runs the kernel as plain Python: the result must not change."""
+    script = ("import json, dataclasses; from twolink_lib import simulate, paper_scenario;"
+              "r = simulate(dataclasses.replace(paper_scenario(), t_final=1.0));"
+              "print(json.dumps(r.q.tolist()))")
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    output = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
+    plain = np.array(json.loads(output.stdout))
+    compiled = simulate(dataclasses.replace(paper_scenario(), t_final=1.0)).q
+    assert np.abs(plain - compiled).max() < 1e-12
