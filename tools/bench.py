@@ -38,6 +38,7 @@ from twolink_lib import joint_reference, paper_scenario, simulate
 
 GOAL_SPEEDUP = 50.0          # default engine vs the paper-style loop
 GOAL_ACCURACY = 1e-6         # rad, default engine vs a tight reference
+GOAL_BATCH = 1.0             # s for 1,000 gain sets
 FAILURES: list[str] = []
 
 
@@ -284,9 +285,27 @@ def bench_engines() -> None:
           f"{python_time / fast_time:.0f}x slower than the compiled kernel")
 
 
+def bench_batch() -> None:
+    from twolink_lib.sweep import simulate_batch
+
+    scenario = paper_scenario()
+    # A 10 x 10 x 10 grid: Kp and Ki on both joints, Kd on joint 1 (joint 2 keeps the paper's 0.1).
+    kp, ki, kd1 = np.meshgrid(np.linspace(5, 80, 10), np.linspace(0, 120, 10), np.linspace(0, 5, 10))
+    gains = {"kp": np.repeat(kp.reshape(-1, 1), 2, axis=1), "ki": np.repeat(ki.reshape(-1, 1), 2, axis=1),
+             "kd": np.column_stack([kd1.ravel(), np.full(kd1.size, 0.1)])}
+    simulate_batch(scenario, **{name: value[:2] for name, value in gains.items()})   # load the compile cache
+    batch_time, = median_times([lambda: simulate_batch(scenario, **gains)], repeats=3)
+    print(f"(b) 1,000 gain sets through simulate_batch (paper scenario, {os.cpu_count()} cores)")
+    print(f"    {batch_time:.2f} s, {batch_time:.2f} ms per set  (goal <= {GOAL_BATCH:.0f} s)  "
+          f"{verdict('batch', batch_time <= GOAL_BATCH)}")
+
+
 def main() -> int:
     start = time.perf_counter()
+    # Other processes on the machine slow every figure down alike, but the absolute goals (b), (c) feel it.
+    print("load average over the last minute: {:.2f} on {} cores".format(os.getloadavg()[0], os.cpu_count()))
     bench_engines()
+    bench_batch()
     print(f"bench took {time.perf_counter() - start:.1f} s; "
           + ("all goals met" if not FAILURES else "FAILED: " + ", ".join(FAILURES)))
     return 1 if FAILURES else 0

@@ -1,0 +1,209 @@
+"""Many gain sets at once: the gain sweep behind the tuning lesson's heat maps.
+
+This module owns :func:`simulate_batch`, which runs one scenario with N
+different PID gain sets and returns the metrics of every run as arrays
+(:class:`BatchMetrics`).
+
+Each run is exactly the fast engine's run: the compiled loop of
+:mod:`twolink_lib.simulate` (same PID law with saturation and every
+:class:`~twolink_lib.pid.PIDOptions`, same RK4 substeps) is called once per
+gain set, the sets spread over the CPU cores by numba's ``prange``. Reusing
+that one loop keeps a single source of truth for the control law and the
+integrator, so a batch agrees with single :func:`~twolink_lib.simulate.simulate`
+runs to round-off. (A numpy RK4 vectorised over the sets was measured too:
+with the 8 substeps needed for 1e-6 rad it takes about 1.7 s for 1,000 sets
+against about 0.5 s here, and it would need a second copy of the PID law.)
+
+The metrics are computed from all the runs at once with numpy, with the
+definitions of :class:`~twolink_lib.simulate.SimulationResult`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from .kinematics import forward_kinematics
+from .scenario import Scenario
+from .simulate import _closed_loop_rk4, circle_errors
+from .trajectory import joint_reference
+
+__all__ = ["simulate_batch", "BatchMetrics"]
+
+# Runs simulated per call of the compiled kernel: bounds the memory of the
+# histories (about 48 kB per run at 1,001 samples) whatever N is.
+_CHUNK = 256
+
+
+@dataclass(frozen=True)
+class BatchMetrics:
+    """The metrics of N closed-loop runs of one scenario, one entry per gain set.
+
+    Attributes
+    ----------
+    kp, ki, kd : ndarray, shape (N, 2)
+        The gain sets, in the order given.
+    circle_rms, circle_max : ndarray, shape (N,)
+        RMS and maximum end-effector distance error over the circle phase (m).
+    max_joint_error : ndarray, shape (N,)
+        Largest ``|q_des - q|`` over the run and both joints (rad).
+    max_torque : ndarray, shape (N,)
+        Largest ``|tau|`` (N m).
+    saturation : ndarray, shape (N,)
+        Fraction of samples with at least one joint at its torque limit.
+    diverged : ndarray of bool, shape (N,)
+        True where the run blew up (``simulate`` would raise ``SimulationError``);
+        every metric of such a run is NaN.
+    """
+
+    kp: np.ndarray
+    ki: np.ndarray
+    kd: np.ndarray
+    circle_rms: np.ndarray
+    circle_max: np.ndarray
+    max_joint_error: np.ndarray
+    max_torque: np.ndarray
+    saturation: np.ndarray
+    diverged: np.ndarray
+
+    def __len__(self) -> int:
+        return self.kp.shape[0]
+
+
+def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> BatchMetrics:
+    """Simulate ``scenario`` once per PID gain set and return the metrics of every run.
+
+    Everything but the gains comes from ``scenario`` (arm, path, ``dt``,
+    torque limit, initial state, elbow, PID options); ``scenario.kp``,
+    ``.ki`` and ``.kd`` are ignored.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    kp, ki, kd : array_like, shape (N, 2) or (2,)
+        Gain sets, one row per run and one column per joint, finite and >= 0
+        (N m/rad, N m/(rad s), N m s/rad). A single pair ``(g1, g2)`` is used
+        for every run, so a sweep over Kp and Kd can keep Ki fixed.
+    substeps : int
+        RK4 steps per control interval, as in ``simulate(..., engine="fast")``.
+
+    Returns
+    -------
+    BatchMetrics
+        Per-set arrays; runs that diverged have NaN metrics and ``diverged`` True
+        (no exception, so one bad corner of a sweep does not lose the rest).
+
+    Raises
+    ------
+    TypeError
+        If ``scenario`` is not a Scenario.
+    ValueError
+        If a gain array has the wrong shape, the gain arrays disagree on N,
+        a gain is negative or not finite, or ``substeps`` is not a whole number >= 1.
+    UnreachableTargetError
+        If the reference path leaves the workspace.
+
+    Examples
+    --------
+    The paper's gains and two variations of Kd on joint 1, Ki the paper's for all:
+
+    >>> from twolink_lib import paper_scenario
+    >>> batch = simulate_batch(paper_scenario(), kp=[20, 20], ki=[40, 40],
+    ...                        kd=[[2.0, 0.1], [0.5, 0.1], [4.0, 0.1]])
+    >>> print(np.round(1e3 * batch.circle_rms, 2), batch.diverged)
+    [2.76 2.81 2.82] [False False False]
+    """
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"simulate_batch() needs a Scenario, not {type(scenario).__name__}; "
+                        "start from paper_scenario().")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"substeps = {substeps!r} is not allowed: it must be a whole number >= 1.")
+    kp, ki, kd = _gain_sets(kp=kp, ki=ki, kd=kd)
+
+    t = scenario.times
+    q_des = np.ascontiguousarray(joint_reference(scenario.path, t, scenario.arm, scenario.elbow))
+    xe_d, ye_d = scenario.path.position(t)
+    anti_windup, on_measurement, filter_coefficient, tracking_gain = scenario.pid.codes(scenario.dt)
+    count = kp.shape[0]
+    metrics = {name: np.empty(count) for name in ("circle_rms", "circle_max", "max_joint_error",
+                                                  "max_torque", "saturation")}
+    diverged = np.empty(count, dtype=bool)
+    for first in range(0, count, _CHUNK):
+        sets = slice(first, first + _CHUNK)
+        states, tau, failed_at = _closed_loop_batch(
+            q_des, np.asarray(scenario.initial_state, dtype=float), scenario.arm.coefficients(),
+            kp[sets], ki[sets], kd[sets], scenario.dt, scenario.torque_limit, substeps,
+            anti_windup, on_measurement, filter_coefficient, tracking_gain)
+        chunk = _metrics(scenario, t, states, q_des, tau, xe_d, ye_d)
+        for name, values in chunk.items():
+            values[failed_at >= 0] = math.nan
+            metrics[name][sets] = values
+        diverged[sets] = failed_at >= 0
+    return BatchMetrics(kp=kp, ki=ki, kd=kd, diverged=diverged, **metrics)
+
+
+def _gain_sets(**gains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Check the three gain arrays and broadcast them to a common shape (N, 2)."""
+    arrays = {}
+    for name, value in gains.items():
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be an array of numbers of shape (N, 2), one row per gain set "
+                             f"and one column per joint; got {value!r}.") from None
+        if array.shape == (2,):
+            array = array[np.newaxis, :]
+        if array.ndim != 2 or array.shape[1] != 2 or array.shape[0] == 0:
+            raise ValueError(f"{name} has shape {array.shape}, which is not allowed: give shape (N, 2) with "
+                             "N >= 1 (one row per gain set, one column per joint), or (2,) for the same "
+                             "pair in every set.")
+        if not np.isfinite(array).all() or (array < 0).any():
+            raise ValueError(f"{name} holds a gain that is negative or not finite, which is not allowed: "
+                             "gains must be finite numbers >= 0.")
+        arrays[name] = array
+    counts = {array.shape[0] for array in arrays.values()} - {1}
+    if len(counts) > 1:
+        shapes = ", ".join(f"{name} {array.shape}" for name, array in arrays.items())
+        raise ValueError(f"the gain arrays disagree on the number of sets N: {shapes}; each must have "
+                         "N rows, or be a single pair used for every set.")
+    count = counts.pop() if counts else 1
+    # Always a fresh, writable, contiguous copy: one array type, so numba compiles the kernel once.
+    return tuple(np.array(np.broadcast_to(arrays[name], (count, 2))) for name in gains)
+
+
+def _metrics(scenario: Scenario, t, states, q_des, tau, xe_d, ye_d) -> dict[str, np.ndarray]:
+    """SimulationResult's metrics for a stack of runs: states (m, n, 4), tau (m, n, 2)."""
+    q = states[..., :2]
+    xe, ye = forward_kinematics(q, scenario.arm)
+    with np.errstate(invalid="ignore"):   # diverged runs hold NaN; their metrics are replaced
+        errors = circle_errors(t, xe, ye, xe_d, ye_d, scenario.path.circle_start)
+        saturated = np.any(np.abs(tau) >= scenario.torque_limit * (1 - 1e-12), axis=-1)
+        nothing = np.full(len(states), math.nan)
+        return {
+            "circle_rms": np.sqrt(np.mean(errors**2, axis=-1)) if errors.shape[-1] else nothing,
+            "circle_max": errors.max(axis=-1) if errors.shape[-1] else nothing,
+            "max_joint_error": np.abs(q_des - q).max(axis=(1, 2)),
+            "max_torque": np.abs(tau).max(axis=(1, 2)),
+            "saturation": saturated.mean(axis=-1),
+        }
+
+
+@njit(parallel=True, cache=True)
+def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps,
+                       anti_windup, on_measurement, filter_coefficient, tracking_gain):
+    """The fast engine's loop once per gain set (rows of kp, ki, kd), the sets run in parallel.
+
+    Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,))``.
+    """
+    count, n = kp.shape[0], q_des.shape[0]
+    states = np.empty((count, n, 4))
+    tau = np.empty((count, n, 2))
+    failed_at = np.empty(count, dtype=np.int64)
+    for i in prange(count):
+        states[i], tau[i], failed_at[i] = _closed_loop_rk4(
+            q_des, x0, c, kp[i], ki[i], kd[i], dt, limit, substeps,
+            anti_windup, on_measurement, filter_coefficient, tracking_gain)
+    return states, tau, failed_at
