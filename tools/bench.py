@@ -39,6 +39,7 @@ from twolink_lib import joint_reference, paper_scenario, simulate
 GOAL_SPEEDUP = 50.0          # default engine vs the paper-style loop
 GOAL_ACCURACY = 1e-6         # rad, default engine vs a tight reference
 GOAL_BATCH = 1.0             # s for 1,000 gain sets
+GOAL_UPDATE = 0.030          # s for one dashboard update, kernel side
 FAILURES: list[str] = []
 
 
@@ -300,12 +301,48 @@ def bench_batch() -> None:
           f"{verdict('batch', batch_time <= GOAL_BATCH)}")
 
 
+def bench_dashboard_update() -> None:
+    from io import BytesIO
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    from twolink_lib.dashboard import DEFAULT_VALUES, DashboardFigure, run_dashboard_model
+
+    state = run_dashboard_model(DEFAULT_VALUES)
+    figure = Figure()
+    FigureCanvasAgg(figure)
+    plots = DashboardFigure(figure, state)
+    figure.canvas.draw()
+    gains = iter(np.tile(np.linspace(10.0, 60.0, 11), 10))   # a new Kp1 every time: a real simulation
+
+    def update():
+        nonlocal state
+        state = run_dashboard_model({**DEFAULT_VALUES, "kp1": next(gains)}, state)
+        plots.show(state)
+        plots.redraw()
+
+    def encode_png():   # what ipympl then does to ship the pixels (a whole frame: the worst case)
+        with BytesIO() as png:
+            Image.fromarray(np.asarray(figure.canvas.buffer_rgba())).save(png, format="png")
+
+    update_time, full_time, png_time = median_times([update, figure.canvas.draw, encode_png], repeats=15)
+    width, height = figure.canvas.get_width_height()
+    print(f"(c) one dashboard update, kernel side, Agg canvas {width} x {height} px")
+    print(f"    simulate + update lines + repaint {1e3 * update_time:6.1f} ms  (goal <= {1e3 * GOAL_UPDATE:.0f} ms)  "
+          f"{verdict('dashboard update', update_time <= GOAL_UPDATE)}")
+    print(f"    for comparison: a full redraw {1e3 * full_time:.1f} ms (the quick path repaints only the "
+          f"changing lines); ipympl's PNG of a whole frame {1e3 * png_time:.1f} ms")
+
+
 def main() -> int:
     start = time.perf_counter()
     # Other processes on the machine slow every figure down alike, but the absolute goals (b), (c) feel it.
     print("load average over the last minute: {:.2f} on {} cores".format(os.getloadavg()[0], os.cpu_count()))
     bench_engines()
     bench_batch()
+    bench_dashboard_update()
     print(f"bench took {time.perf_counter() - start:.1f} s; "
           + ("all goals met" if not FAILURES else "FAILED: " + ", ".join(FAILURES)))
     return 1 if FAILURES else 0

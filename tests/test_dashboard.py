@@ -1,0 +1,311 @@
+"""The tuning dashboard without a browser: its pure model, its presets, its plots, its widgets."""
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from twolink_lib import PIDOptions, paper_scenario, simulate
+from twolink_lib.dashboard import (DEFAULT_VALUES, GAIN_RANGES, PRESETS, SAMPLE_TIMES, T_FINAL,
+                                   TORQUE_LIMIT_RANGE, DashboardFigure, run_dashboard_model, scenario_from_values)
+
+# No torque limit and Kd2 far above what joint 2's small inertia allows: blows up at t = 0.32 s.
+DIVERGING = {**DEFAULT_VALUES, "torque_limit": math.inf, "kd2": 2.0}
+
+
+def first_run():
+    return run_dashboard_model(DEFAULT_VALUES)
+
+
+# --- the pure model ---------------------------------------------------------------------
+
+def test_default_values_are_the_paper_run():
+    state = first_run()
+    assert state.scenario == paper_scenario()
+    assert state.result.circle_rms == simulate(paper_scenario()).circle_rms
+    assert state.message == ("circle error RMS 2.76 mm, max 4.70 mm | max |torque| 10.00 N m | "
+                             "at the torque limit 0.1 % of samples")
+    assert not state.diverged and state.previous is None
+
+
+def test_a_new_run_moves_the_last_one_to_previous():
+    first = first_run()
+    second = run_dashboard_model({**DEFAULT_VALUES, "kp1": 40.0}, first)
+    assert second.previous is first.result
+    assert second.result.scenario.kp == (40.0, 20.0)
+    assert second.message != first.message
+
+
+def test_a_diverging_run_shows_a_message_and_keeps_the_last_good_data():
+    first = first_run()
+    second = run_dashboard_model({**DEFAULT_VALUES, "kp1": 40.0}, first)
+    wild = run_dashboard_model(DIVERGING, second)
+    assert wild.diverged
+    assert wild.message.startswith("The simulation diverged at t = 0.320 s")
+    assert wild.message.endswith("The plots still show the last good run.")
+    assert wild.result is second.result and wild.previous is second.previous
+    assert wild.scenario.kd == (2.0, 2.0) and math.isinf(wild.scenario.torque_limit)
+    np.testing.assert_array_equal(wild.arm, second.arm)
+    recovered = run_dashboard_model(DEFAULT_VALUES, wild)
+    assert not recovered.diverged and recovered.previous is second.result
+
+
+def test_diverging_before_any_good_run_has_nothing_to_draw():
+    state = run_dashboard_model(DIVERGING)
+    assert state.diverged and state.result is None and state.previous is None
+    assert np.isnan(state.arm).all()
+
+
+def test_moving_only_the_arm_time_does_not_simulate_again():
+    first = first_run()
+    later = run_dashboard_model({**first.values, "arm_time": 2.0}, first)
+    assert later.result is first.result and later.previous is first.previous
+    assert later.message == first.message
+    k = int(round(2.0 / first.scenario.dt))
+    x, y = later.arm[2]
+    assert (x, y) == pytest.approx((first.result.xe[k], first.result.ye[k]), abs=1e-12)
+    assert not np.allclose(later.arm, first.arm)
+
+
+def test_values_map_onto_the_scenario():
+    values = {**DEFAULT_VALUES, "kp1": 1.0, "kp2": 2.0, "ki1": 3.0, "ki2": 4.0, "kd1": 5.0, "kd2": 0.5,
+              "dt": 0.005, "torque_limit": 7.5, "anti_windup": "back-calculation", "derivative": "measurement"}
+    scenario = scenario_from_values(values)
+    assert (scenario.kp, scenario.ki, scenario.kd) == ((1.0, 2.0), (3.0, 4.0), (5.0, 0.5))
+    assert (scenario.dt, scenario.torque_limit) == (0.005, 7.5)
+    assert scenario.pid == PIDOptions(anti_windup="back-calculation", derivative="measurement")
+
+
+def test_malformed_values_are_refused():
+    with pytest.raises(ValueError, match=r"missing \['kd2'\], unknown \['kd3'\]"):
+        run_dashboard_model({**{k: v for k, v in DEFAULT_VALUES.items() if k != "kd2"}, "kd3": 1.0})
+    with pytest.raises(ValueError, match="gains must be finite numbers >= 0"):
+        run_dashboard_model({**DEFAULT_VALUES, "kp1": -1.0})
+
+
+@pytest.mark.parametrize("dt", SAMPLE_TIMES)
+def test_every_sample_time_offered_fits_the_run_exactly(dt):
+    scenario = scenario_from_values({**DEFAULT_VALUES, "dt": dt})   # Scenario refuses a fractional count
+    assert scenario.t_final == T_FINAL
+    assert (scenario.n_samples - 1) * dt == pytest.approx(T_FINAL, abs=1e-12)
+
+
+# --- the presets do what their names say -----------------------------------------------------
+
+def run(values):
+    return simulate(scenario_from_values(values))
+
+
+def sag(result, joint=0):
+    """|q_des - q| at the end of the dwell (rad): what gravity leaves when nothing integrates."""
+    k = int(round(result.scenario.path.circle_start / result.scenario.dt))
+    return abs(result.q_des[k, joint] - result.q[k, joint])
+
+
+def ringing(result):
+    """Sign changes of the joint errors over the first 1.5 s: the start transient's oscillation."""
+    errors = (result.q_des - result.q)[result.t <= 1.5]
+    return int(np.sum(np.diff(np.sign(errors), axis=0) != 0))
+
+
+def torque_variation(result):
+    """Total variation of the torques (N m): how much the motors are shaken."""
+    return float(np.abs(np.diff(result.tau, axis=0)).sum())
+
+
+@pytest.fixture(scope="module")
+def preset_runs():
+    return {name: run(values) for name, values in PRESETS.items()}
+
+
+def test_preset_paper_gains(preset_runs):
+    assert scenario_from_values(PRESETS["paper gains"]) == paper_scenario()
+    assert sag(preset_runs["paper gains"]) < 1e-3
+
+
+def test_preset_p_only_sags_and_rings(preset_runs):
+    p_only, pd = preset_runs["P only"], preset_runs["PD"]
+    assert sag(p_only) > 0.1, "without I, gravity should leave joint 1 well off its reference"
+    assert ringing(p_only) > 1.5 * ringing(pd)
+    assert p_only.circle_rms > 5 * preset_runs["paper gains"].circle_rms
+
+
+def test_preset_pd_rings_less_but_still_sags(preset_runs):
+    pd = preset_runs["PD"]
+    assert 0.05 < sag(pd) < sag(preset_runs["P only"])
+    assert torque_variation(pd) < 0.5 * torque_variation(preset_runs["P only"])
+
+
+def test_preset_too_aggressive_lives_at_the_torque_limit(preset_runs):
+    aggressive = preset_runs["too aggressive"]
+    assert aggressive.saturation > 0.5
+    assert aggressive.circle_rms > 10 * preset_runs["paper gains"].circle_rms
+
+
+def test_preset_integral_windup_is_cured_by_anti_windup(preset_runs):
+    windup = preset_runs["integral windup"]
+    values = PRESETS["integral windup"]
+    assert values["anti_windup"] == "none"
+    clamped = run({**values, "anti_windup": "clamping"})
+    assert windup.max_joint_error > math.pi, "the wound-up integral should drive the arm right round"
+    assert windup.circle_rms > 10 * clamped.circle_rms
+
+
+def test_preset_well_damped_beats_the_paper_gently(preset_runs):
+    damped, paper = preset_runs["well damped"], preset_runs["paper gains"]
+    assert damped.circle_rms < paper.circle_rms
+    assert damped.saturation == 0.0
+    assert ringing(damped) < ringing(paper)
+    assert torque_variation(damped) < 0.6 * torque_variation(paper)
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_presets_fit_the_sliders(name):
+    values = PRESETS[name]
+    assert set(values) == set(DEFAULT_VALUES)
+    for key, (low, high, step) in {**GAIN_RANGES, "torque_limit": TORQUE_LIMIT_RANGE}.items():
+        assert low <= values[key] <= high, key
+        assert values[key] / step == pytest.approx(round(values[key] / step)), f"{key} is off the slider's steps"
+    assert values["dt"] in SAMPLE_TIMES
+
+
+# --- the plots -------------------------------------------------------------------------------
+
+def agg_dashboard(state):
+    figure = Figure()
+    FigureCanvasAgg(figure)
+    plots = DashboardFigure(figure, state)
+    figure.canvas.draw()
+    return plots
+
+
+def pixels(figure):
+    return np.asarray(figure.canvas.buffer_rgba()).copy()
+
+
+def limits(plots):
+    return [(ax.get_xlim(), ax.get_ylim()) for ax in plots.figure.axes]
+
+
+def test_an_update_repaints_exactly_what_a_full_redraw_paints():
+    first = first_run()
+    plots = agg_dashboard(first)
+    before = pixels(plots.figure)
+    second = run_dashboard_model({**DEFAULT_VALUES, "kp1": 60.0, "arm_time": 3.0}, first)
+    plots.show(second)
+    plots.redraw()               # the quick path: background restored, changing lines drawn
+    quick = pixels(plots.figure)
+    plots.figure.canvas.draw()   # everything from scratch
+    assert (quick != before).any()
+    np.testing.assert_array_equal(quick, pixels(plots.figure))
+
+
+def test_lines_hold_the_runs_and_axes_stay_fixed():
+    first = first_run()
+    plots = agg_dashboard(first)
+    fixed = limits(plots)
+    second = run_dashboard_model({**DEFAULT_VALUES, "kp2": 80.0, "ki1": 10.0}, first)
+    plots.show(second)
+    plots.redraw()
+    assert limits(plots) == fixed
+    np.testing.assert_array_equal(plots.angle_lines[1].get_ydata(), second.result.q[:, 1])
+    np.testing.assert_array_equal(plots.previous_angle_lines[1].get_ydata(), first.result.q[:, 1])
+    np.testing.assert_array_equal(plots.torque_lines[0].get_ydata(), second.result.tau[:, 0])
+    np.testing.assert_array_equal(plots.path_line.get_xdata(), second.result.xe)
+    np.testing.assert_array_equal(plots.arm_line.get_xydata(), second.arm)
+    assert [line.get_ydata()[0] for line in plots.limit_lines] == [-10.0, 10.0]
+
+
+def test_a_diverged_run_leaves_the_last_good_plot_and_says_so():
+    first = first_run()
+    plots = agg_dashboard(first)
+    good = run_dashboard_model({**DEFAULT_VALUES, "kd1": 1.0}, first)
+    plots.show(good)
+    plots.redraw()
+    wild = run_dashboard_model(DIVERGING, good)
+    plots.show(wild)
+    plots.redraw()
+    np.testing.assert_array_equal(plots.angle_lines[0].get_ydata(), good.result.q[:, 0])
+    np.testing.assert_array_equal(plots.previous_path_line.get_xdata(), first.result.xe)
+    assert plots.warning.get_visible() and "Diverged" in plots.warning.get_text()
+    assert not any(line.get_visible() for line in plots.limit_lines)   # no limit: none drawn
+    plots.show(run_dashboard_model(DEFAULT_VALUES, wild))
+    assert not plots.warning.get_visible()
+
+
+def test_the_torque_axis_follows_the_limit():
+    first = first_run()
+    plots = agg_dashboard(first)
+    plots.show(run_dashboard_model({**DEFAULT_VALUES, "torque_limit": 4.0}, first))
+    assert plots.torque_axes.get_ylim() == pytest.approx((-5.0, 5.0))
+    assert [line.get_ydata()[0] for line in plots.limit_lines] == [-4.0, 4.0]
+
+
+def test_a_figure_needs_a_good_run_to_start_from():
+    with pytest.raises(ValueError, match="needs a state with a good run"):
+        DashboardFigure(Figure(), run_dashboard_model(DIVERGING))
+
+
+# --- the package and the widgets ---------------------------------------------------------------
+
+def test_importing_the_library_pulls_in_no_notebook_machinery_and_sets_no_backend():
+    code = ("import sys, matplotlib, twolink_lib, twolink_lib.dashboard, twolink_lib.sweep\n"
+            "loaded = [m for m in ('ipywidgets', 'ipympl', 'IPython') if m in sys.modules]\n"
+            "print(loaded, matplotlib.rcParams._get_backend_or_none())")
+    environment = {name: value for name, value in os.environ.items() if name != "MPLBACKEND"}
+    output = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                            env=environment).stdout
+    assert output.split("\n")[0] == "[] None"
+
+
+def test_the_widgets_refuse_a_backend_other_than_ipympl():
+    from twolink_lib.dashboard import TuningDashboard
+    import matplotlib.pyplot as plt
+
+    assert "ipympl" not in plt.get_backend()
+    with pytest.raises(RuntimeError, match="run `%matplotlib widget`"):
+        TuningDashboard()
+
+
+@pytest.fixture
+def ipympl_backend():
+    import matplotlib.pyplot as plt
+
+    previous = plt.get_backend()
+    plt.switch_backend("module://ipympl.backend_nbagg")
+    yield
+    plt.close("all")
+    plt.switch_backend(previous)
+
+
+# ipympl's own toolbar trips a traitlets deprecation on every figure; not ours to fix.
+@pytest.mark.filterwarnings("ignore:Passing unrecognized arguments to super\\(Toolbar\\):DeprecationWarning")
+def test_the_widgets_drive_the_model(ipympl_backend):
+    from twolink_lib.dashboard import TuningDashboard
+
+    dashboard = TuningDashboard()
+    assert "RMS 2.76 mm" in dashboard.metrics.value and dashboard.preset.value == "paper gains"
+    dashboard.controls["kp1"].value = 30.0
+    assert dashboard.state.scenario.kp == (30.0, 20.0)
+    assert "RMS 2.36 mm" in dashboard.metrics.value and dashboard.preset.value == "(custom)"
+    assert dashboard.state.previous is not None
+
+    dashboard.preset.value = "integral windup"
+    assert dashboard.values() == {**PRESETS["integral windup"], "arm_time": DEFAULT_VALUES["arm_time"]}
+    assert dashboard.controls["ki2"].value == 400.0
+
+    dashboard.limit_switch.value = False
+    assert dashboard.controls["torque_limit"].disabled
+    dashboard.controls["kd2"].value = 2.0
+    assert dashboard.state.diverged and "#b00020" in dashboard.metrics.value
+    assert "diverged" in dashboard.metrics.value
+
+    dashboard.reset_button.click()
+    assert dashboard.state.scenario == paper_scenario() and dashboard.state.previous is None
+    assert dashboard.preset.value == "paper gains" and dashboard.limit_switch.value
+    assert "application/vnd.jupyter.widget-view+json" in dashboard._repr_mimebundle_()
