@@ -3,10 +3,7 @@
 A student who mistypes a parameter should read, in one line, which value was
 rejected and what the library accepts, never a bare numpy error, a NaN in a
 plot or a traceback from the command line. Each test here feeds one kind of
-bad input and checks the exception type *and* the message's content. Tests
-marked ``xfail(strict=True)`` document bugs found in the library (their reason
-says what happens now); they start failing loudly once the bug is fixed, so
-the mark can be removed.
+bad input and checks the exception type *and* the message's content.
 
 The last part checks the opposite: inputs that are unusual but valid (the
 workspace boundary, the singular configurations) give finite numbers.
@@ -172,10 +169,6 @@ def test_negative_or_non_finite_gain_is_rejected(kind, gain, value):
         BUILDERS[kind](**{gain: list(value)})
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="library bug: a non-number sample time or filter constant escapes as Python's bare "
-                          "TypeError 'must be real number, not str' from math.isfinite, naming neither the "
-                          "parameter nor what is allowed")
 @pytest.mark.parametrize("build", [lambda: PID([1.0, 1.0], [1.0, 1.0], [1.0, 1.0], dt="0.01"),
                                    lambda: PIDOptions(derivative_filter="0.01"),
                                    lambda: PIDOptions(tracking_gain="fast")],
@@ -204,18 +197,11 @@ def test_unknown_engine_and_bad_substeps_are_named():
 
 # --- the path -----------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True,
-                   reason="library bug: LineDwellCircle accepts start_angle = nan (it only calls float()); the "
-                          "error comes later from inverse kinematics as 'target (nan, nan) is not a finite point', "
-                          "which names neither the path nor start_angle")
 def test_non_finite_start_angle_is_rejected_by_the_path():
     with pytest.raises(ValueError, match="start_angle"):
         LineDwellCircle(start_angle=math.nan)
 
 
-@pytest.mark.xfail(strict=True,
-                   reason="library bug: a non-numeric point gives numpy's bare \"could not convert string to "
-                          "float: 'a'\", which does not name LineDwellCircle.centre")
 def test_non_numeric_centre_is_named():
     with pytest.raises(ValueError, match="LineDwellCircle.centre"):
         LineDwellCircle(centre="ab")
@@ -299,9 +285,6 @@ def test_urdf_needs_an_arm_and_a_name():
 
 # --- wrong shapes -------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, raises=IndexError,
-                   reason="library bug: joint angles with one entry give numpy's bare 'index 1 is out of bounds "
-                          "for axis 0 with size 1'; three entries are silently truncated to two")
 @pytest.mark.parametrize("function", [forward_kinematics, jacobian, mass_matrix], ids=lambda f: f.__name__)
 def test_joint_angles_of_the_wrong_length_are_named(function):
     with pytest.raises(ValueError, match="theta1, theta2"):
@@ -377,9 +360,6 @@ def test_cli_bad_arguments_exit_2_with_one_line(tmp_path, case):
     assert not (tmp_path / "out.csv").exists()
 
 
-@pytest.mark.xfail(strict=True,
-                   reason="CLI bug: --plot with an extension matplotlib cannot write (e.g. .txt) ends in a "
-                          "matplotlib ValueError traceback and exit status 1, after the CSV was written")
 def test_cli_plot_with_an_unknown_image_format_exits_2_with_one_line(tmp_path):
     completed = run_cli("simulate", "--csv", "out.csv", "--plot", "figure.txt", cwd=tmp_path)
     assert completed.returncode == 2 and "Traceback" not in completed.stderr

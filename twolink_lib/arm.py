@@ -18,7 +18,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["ArmParams", "PAPER_ARM"]
+import numpy as np
+
+__all__ = ["ArmParams", "PAPER_ARM", "joint_array"]
 
 
 def _check(name: str, value: float, ok: bool, allowed: str) -> None:
@@ -44,7 +46,7 @@ class ArmParams:
         Viscous joint damping in N m s/rad, ``>= 0``.
     g : float
         Gravitational acceleration in m/s^2, acting along -y. Zero gives the
-        arm lying on a table.
+        arm lying on a table; a negative value turns gravity upside down.
     I1, I2 : float, optional
         Link inertias about their centres of mass in kg m^2. When omitted they
         default to the slender-rod value ``I_i = m_i L_i**2 / 12``.
@@ -119,11 +121,34 @@ class ArmParams:
 def _number(name: str, value) -> float:
     """Convert ``value`` to a finite float or raise a ValueError naming the field."""
     try:
+        if isinstance(value, bool):
+            raise TypeError  # True would silently become 1.0
         number = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"ArmParams.{name} = {value!r} is not allowed: {name} must be a real number.") from None
     _check(name, value, math.isfinite(number), "a finite number")
     return number
+
+
+def joint_array(values, name: str = "q") -> np.ndarray:
+    """``values`` as a float array whose last axis holds one entry per joint.
+
+    Raises a ValueError naming ``name`` when the last axis does not have
+    length 2, instead of numpy's bare IndexError (or silently dropping a
+    third entry).
+
+    >>> joint_array([0.1, 0.2]).shape
+    (2,)
+    >>> joint_array([0.3])
+    Traceback (most recent call last):
+    ...
+    ValueError: q must hold one value per joint, [theta1, theta2], along its last axis; got shape (1,).
+    """
+    array = np.asarray(values, dtype=float)
+    if array.ndim == 0 or array.shape[-1] != 2:
+        raise ValueError(f"{name} must hold one value per joint, [theta1, theta2], along its last axis; "
+                         f"got shape {array.shape}.")
+    return array
 
 
 #: Table 1 of the paper: two equal slender links of 0.25 m and 0.5 kg.

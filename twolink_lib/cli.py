@@ -72,6 +72,12 @@ def write_csv(result: SimulationResult, path: Path) -> None:
         writer.writerows([repr(float(v)) for v in row] for row in _rows(result))
 
 
+def _image_formats() -> set[str]:
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return set(FigureCanvasBase.get_supported_filetypes())
+
+
 def _save_plot(result: SimulationResult, path: Path) -> None:
     import matplotlib
 
@@ -94,6 +100,12 @@ def main(argv: list[str] | None = None) -> int:
         path = getattr(arguments, option)
         if path is not None and not path.parent.resolve().is_dir():
             print(f"{prog}: error: --{option} {path}: the folder {path.parent} does not exist", file=sys.stderr)
+            return 2
+    if arguments.plot is not None:
+        formats = _image_formats()
+        if arguments.plot.suffix.lstrip(".").lower() not in formats:
+            print(f"{prog}: error: --plot {arguments.plot}: unknown image format; use one of "
+                  f"{', '.join('.' + f for f in sorted(formats))}", file=sys.stderr)
             return 2
     scenario = SCENARIOS[arguments.scenario]()
     try:

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
-from .arm import ArmParams
+from .arm import ArmParams, joint_array
 
 __all__ = ["mass_matrix", "coriolis_matrix", "gravity_vector", "damping_matrix",
            "joint_acceleration", "state_derivative", "energy"]
@@ -79,9 +79,17 @@ def acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, c):
 
 # --- the public, array-friendly functions -------------------------------------------
 
-def _angles(q):
-    q = np.asarray(q, dtype=float)
-    return q[..., 0], q[..., 1]
+def _angles(values, name="q"):
+    values = joint_array(values, name)
+    return values[..., 0], values[..., 1]
+
+
+def _state(x):
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 0 or x.shape[-1] != 4:
+        raise ValueError("the state x must hold [theta1, theta2, dtheta1, dtheta2] along its last axis; "
+                         f"got shape {x.shape}.")
+    return x
 
 
 def _matrix(entries):
@@ -146,7 +154,7 @@ def coriolis_matrix(q, dq, arm: ArmParams):
            [ 0.015625,  0.      ]])
     """
     _, q2 = _angles(q)
-    dq1, dq2 = _angles(dq)
+    dq1, dq2 = _angles(dq, "dq")
     c11, c12, c21, c22 = coriolis_terms(q2, dq1, dq2, arm.coefficients())
     return _matrix(((c11, c12), (c21, c22)))
 
@@ -213,8 +221,8 @@ def joint_acceleration(q, dq, tau, arm: ArmParams):
     array([-50.4514,  67.2686])
     """
     q1, q2 = _angles(q)
-    dq1, dq2 = _angles(dq)
-    tau1, tau2 = _angles(tau)
+    dq1, dq2 = _angles(dq, "dq")
+    tau1, tau2 = _angles(tau, "tau")
     a1, a2 = acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, arm.coefficients())
     return np.stack(np.broadcast_arrays(a1, a2), axis=-1)
 
@@ -246,7 +254,7 @@ def state_derivative(t, x, tau, arm: ArmParams):
     >>> np.round(state_derivative(0.0, [np.pi / 2, 0, 0, 0], [0, 0], PAPER_ARM), 6)
     array([ 0.,  0., -0.,  0.])
     """
-    x = np.asarray(x, dtype=float)
+    x = _state(x)
     ddq = joint_acceleration(x[..., :2], x[..., 2:], tau, arm)
     return np.concatenate([x[..., 2:], ddq], axis=-1)
 
@@ -275,7 +283,7 @@ def energy(x, arm: ArmParams):
     >>> round(energy([np.pi / 2, 0.0, 0.0, 0.0], PAPER_ARM), 6)   # straight up, at rest
     2.4525
     """
-    x = np.asarray(x, dtype=float)
+    x = _state(x)
     q1, q2, dq1, dq2 = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
     m11, m12, m22 = mass_terms(q2, arm.coefficients())
     kinetic = 0.5 * (m11 * dq1**2 + 2 * m12 * dq1 * dq2 + m22 * dq2**2)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .arm import ArmParams
+from .arm import ArmParams, joint_array
 
 __all__ = ["forward_kinematics", "inverse_kinematics", "jacobian", "reach_cosine",
            "is_reachable", "UnreachableTargetError", "ELBOW_BRANCHES"]
@@ -58,7 +58,7 @@ def forward_kinematics(q, arm: ArmParams):
     >>> forward_kinematics(np.zeros((3, 2)), PAPER_ARM)[0]
     array([0.5, 0.5, 0.5])
     """
-    q = np.asarray(q, dtype=float)
+    q = joint_array(q)
     theta1, theta2 = q[..., 0], q[..., 1]
     x = arm.L1 * np.cos(theta1) + arm.L2 * np.cos(theta1 + theta2)
     y = arm.L1 * np.sin(theta1) + arm.L2 * np.sin(theta1 + theta2)
@@ -205,7 +205,7 @@ def jacobian(q, arm: ArmParams):
     array([[-0.  , -0.  ],
            [ 0.5 ,  0.25]])
     """
-    q = np.asarray(q, dtype=float)
+    q = joint_array(q)
     theta1, theta12 = q[..., 0], q[..., 0] + q[..., 1]
     s1, c1, s12, c12 = np.sin(theta1), np.cos(theta1), np.sin(theta12), np.cos(theta12)
     rows = [[-arm.L1 * s1 - arm.L2 * s12, -arm.L2 * s12],

@@ -34,6 +34,17 @@ ANTI_WINDUP_MODES = ("none", "clamping", "back-calculation")
 DERIVATIVE_MODES = ("error", "measurement")
 
 
+def _setting(name: str, value) -> float:
+    """A real number, or a ValueError naming the setting (never Python's bare TypeError)."""
+    try:
+        if isinstance(value, (str, bytes, bool)):
+            raise TypeError
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r} is not allowed: it must be a real number.") from None
+
+
+
 @dataclass(frozen=True)
 class PIDOptions:
     """Variations of the PID beyond the paper's; the defaults are the paper's.
@@ -69,6 +80,9 @@ class PIDOptions:
     tracking_gain: float | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "derivative_filter", _setting("PIDOptions.derivative_filter", self.derivative_filter))
+        if self.tracking_gain is not None:
+            object.__setattr__(self, "tracking_gain", _setting("PIDOptions.tracking_gain", self.tracking_gain))
         for name, allowed in (("anti_windup", ANTI_WINDUP_MODES), ("derivative", DERIVATIVE_MODES)):
             if getattr(self, name) not in allowed:
                 choices = ", ".join(repr(a) for a in allowed)
@@ -180,6 +194,7 @@ class PID:
         if not (self.kp.shape == self.ki.shape == self.kd.shape):
             raise ValueError(f"kp, ki and kd must have one value per joint each; got shapes "
                              f"{self.kp.shape}, {self.ki.shape} and {self.kd.shape}.")
+        dt = _setting("dt", dt)
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt = {dt!r} is not allowed: the sample time must be a finite number > 0 in seconds.")
         limit = np.inf if limit is None else limit
@@ -201,8 +216,11 @@ class PID:
 
     def step(self, setpoint, measured):
         """Advance one sample and return the output (the clipped torque), shape (n_joints,)."""
-        setpoint = np.asarray(setpoint, dtype=float)
-        measured = np.asarray(measured, dtype=float)
+        setpoint, measured = (np.asarray(v, dtype=float) for v in (setpoint, measured))
+        for name, value in (("setpoint", setpoint), ("measured", measured)):
+            if value.shape != self.kp.shape:
+                raise ValueError(f"{name} must hold one value per joint, shape {self.kp.shape}; "
+                                 f"got shape {value.shape}.")
         if self.previous_measured is None:
             # No history yet: the derivative on the measurement starts at zero.
             self.previous_measured = measured.copy()

@@ -211,11 +211,23 @@ def _run_reference(scenario: Scenario, q_des, method, rtol, atol):
             break
         with np.errstate(all="ignore"):
             solution = solve_ivp(state_derivative, (k * dt, (k + 1) * dt), states[k], method=method,
-                                 rtol=rtol, atol=atol, args=(tau[k], arm))
+                                 rtol=rtol, atol=atol, args=(tau[k], arm), events=_too_fast)
         states[k + 1] = solution.y[:, -1]
-        if not solution.success or not _sane(states[k + 1]):
+        if solution.status != 0 or not _sane(states[k + 1]):
             return states, tau, k + 1
     return states, tau, -1
+
+
+def _too_fast(t, x, tau, arm):
+    """Crosses zero when a joint passes the speed bound; ends the interval there.
+
+    Without it a blown-up run makes solve_ivp crawl through the rest of the
+    interval in ever smaller steps, which can take minutes.
+    """
+    return _MAX_SPEED - max(abs(x[2]), abs(x[3]))
+
+
+_too_fast.terminal = True
 
 
 def _sane(x) -> bool:

@@ -66,7 +66,10 @@ class LineDwellCircle:
 
     def __post_init__(self) -> None:
         for name in ("start", "centre"):
-            point = tuple(float(v) for v in getattr(self, name))
+            try:
+                point = tuple(float(v) for v in getattr(self, name))
+            except (TypeError, ValueError):
+                point = ()
             if len(point) != 2 or not all(math.isfinite(v) for v in point):
                 raise ValueError(f"LineDwellCircle.{name} = {getattr(self, name)!r} is not allowed: "
                                  "it must be a pair of finite numbers (x, y) in metres.")
@@ -82,7 +85,11 @@ class LineDwellCircle:
             raise ValueError(f"LineDwellCircle.circle_start = {circle_start!r} is not allowed: it must be "
                              f">= line_end = {self.line_end} s (the dwell cannot have negative length).")
         object.__setattr__(self, "circle_start", circle_start)
-        object.__setattr__(self, "start_angle", float(self.start_angle))
+        start_angle = float(self.start_angle)
+        if not math.isfinite(start_angle):
+            raise ValueError(f"LineDwellCircle.start_angle = {start_angle!r} is not allowed: it must be a finite "
+                             "angle in radians.")
+        object.__setattr__(self, "start_angle", start_angle)
 
     @property
     def circle_entry(self) -> tuple[float, float]:
