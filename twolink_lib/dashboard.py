@@ -422,7 +422,7 @@ class TuningDashboard:
         self.limit_switch = widgets.Checkbox(value=True, description="limit the torque", indent=False,
                                              layout=widgets.Layout(width="12em"))
         self.preset = widgets.Dropdown(options=[*PRESETS, self._PRESET_CUSTOM], description="preset", **wide)
-        self.reset_button = widgets.Button(description="reset", icon="undo", tooltip="back to the paper's gains")
+        self.reset_button = widgets.Button(description="reset", tooltip="back to the paper's gains")
         self.metrics = widgets.HTML()
         self.controls = sliders
         for name, control in sliders.items():
