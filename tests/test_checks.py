@@ -8,6 +8,7 @@ fail is a defect: every check has wrong answers it must reject.
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ from twolink_lib.checks import (FAILED, NOT_ATTEMPTED, PASSED, CheckResult, Tuni
                                 check_matlab_final_state, check_matlab_state_split, check_pid_step,
                                 check_potential_energy, check_state_derivative, check_tuning, response_metrics)
 
-SOLUTION_GAINS = ((20.0, 20.0), (160.0, 160.0), (2.0, 0.2))
+SOLUTION_GAINS = ((20.0, 20.0), (160.0, 80.0), (1.5, 0.1))
 
 
 def assert_rejected(result, hint, capsys=None):
@@ -332,37 +333,50 @@ def test_control_loop_accepts_solve_ivp_at_its_default_accuracy():
 
 # --- 05 -----------------------------------------------------------------------------------
 
-def test_the_papers_gains_miss_the_spec_and_the_advice_is_to_raise_ki(capsys):
+def test_the_papers_gains_miss_the_spec_and_the_advice_names_kd_then_ki(capsys):
     result = check_tuning(tuple(PAPER_GAINS[k] for k in ("kp", "ki", "kd")))
-    assert_rejected(result, "raise Ki on joint 1 (try doubling it)", capsys)
-    for line in ("circle RMS error: 2.76 mm", "circle max error: 4.70 mm", "overshoot at dwell: 2.93 mm",
-                 "saturated samples: 0.1 %", "peak torque: 10.00 N m"):
-        assert line in " ".join(result.message.split())
+    assert_rejected(result, "pushed there mostly by the D term", capsys)
+    flat = " ".join(result.message.split())
+    for line in ("circle RMS error: 2.76 mm (spec <= 1.50 mm) too large", "circle max error: 4.70 mm (spec <= 4.00 mm)",
+                 "saturated samples: 0.1 % (spec <= 0.0 %) too large", "overshoot at dwell: 2.93 mm (not in the spec)",
+                 "peak torque: 10.00 N m", "Lower Kd on joint 1 (now 2)", "raise Ki on joint 1 (try doubling it)"):
+        assert line in flat
 
 
-def test_following_the_advice_reaches_the_spec():
-    """Doubling Ki where the check says, a few times, ends inside the spec: the advice leads somewhere."""
-    kp, ki, kd = [20.0, 20.0], [40.0, 40.0], [2.0, 0.1]
-    for _ in range(6):
-        result = check_tuning((kp, ki, kd))
+def follow_the_advice(kp, ki, kd, steps=8):
+    """A student who does what each check says, by a fixed step, until it passes."""
+    gains = {"kp": list(kp), "ki": list(ki), "kd": list(kd)}
+    for _ in range(steps):
+        result = check_tuning((gains["kp"], gains["ki"], gains["kd"]))
         if result:
-            break
-        advice = " ".join(result.message.split())
-        joint = int(advice.split("raise Ki on joint ")[1][0]) - 1
-        ki[joint] *= 2
+            return result, gains
+        first = " ".join(result.message.split()).split("what to move:")[1].lower()
+        direction, gain, joint = re.search(r"(raise|lower) (kp|ki|kd) on joint (\d)", first).groups()
+        factor = {"raise": 2.0 if gain == "ki" else 1.5, "lower": 0.75}[direction]
+        gains[gain][int(joint) - 1] *= factor
+    return result, gains
+
+
+@pytest.mark.parametrize("start", [((20, 20), (40, 40), (2, 0.1)), ((20, 20), (160, 160), (1, 0.1)),
+                                   ((20, 20), (240, 240), (2, 0.1))])
+def test_following_the_advice_reaches_the_spec(start):
+    """The advice leads somewhere: from the paper's gains it takes four moves."""
+    result, gains = follow_the_advice(*start)
     assert_accepted(result)
 
 
 @pytest.mark.parametrize("gains, hint", [
     (((20, 20), (240, 240), (2, 0.1)), "joint 2 rings"),
-    (((20, 20), (40, 40), (4, 0.1)), "lower Kd on joint 1 (now 4)"),
-    (((20, 20), (40, 40), (2, 1.0)), "lower Kd on joint 2 (now 1)"),
-    (((80, 80), (40, 40), (2, 0.1)), "keeps hitting its torque limit"),
+    (((20, 20), (40, 40), (4, 0.1)), "Lower Kd on joint 1 (now 4)"),
+    (((20, 20), (40, 40), (2, 1.0)), "Lower Kd on joint 2 (now 1)"),
+    (((80, 80), (40, 40), (2, 0.1)), "pushed there mostly by the P term"),
+    (((10, 10), (320, 40), (1, 0.1)), "pushed there mostly by the I term"),
+    (((20, 20), (160, 160), (1, 0.1)), "raise Kp on joint 1 (now 20)"),
     (((20, 20), (40, 40), (-2, 0.1)), "these gains cannot be used"),
-    ((lambda: "twenty", ), "could not read the gains"),
+    (lambda: "twenty", "could not read the gains"),
 ])
 def test_tuning_rejects(gains, hint):
-    assert_rejected(check_tuning(gains[0] if callable(gains[0]) else gains), hint)
+    assert_rejected(check_tuning(gains), hint)
 
 
 def test_tuning_reports_an_unstable_loop_without_raising():
@@ -376,9 +390,13 @@ def test_tuning_accepts_the_solution_as_a_function_a_tuple_or_a_dict():
     assert_accepted(check_tuning(dict(zip(("kp", "ki", "kd"), SOLUTION_GAINS))))
 
 
-def test_a_looser_spec_accepts_the_papers_gains():
-    loose = TuningSpec(circle_rms=3e-3, circle_max=5e-3, overshoot=3e-3)
-    assert_accepted(check_tuning(tuple(PAPER_GAINS[k] for k in ("kp", "ki", "kd")), spec=loose))
+def test_a_looser_spec_accepts_the_papers_gains_and_a_stricter_one_judges_the_dwell():
+    paper = tuple(PAPER_GAINS[k] for k in ("kp", "ki", "kd"))
+    assert_accepted(check_tuning(paper, spec=TuningSpec(circle_rms=3e-3, circle_max=5e-3, saturation=0.01)))
+    strict = TuningSpec(circle_rms=None, circle_max=None, saturation=None, overshoot=2.5e-3, settling_time=0.2)
+    result = check_tuning(paper, spec=strict)
+    assert_rejected(result, "shoots 2.93 mm past the dwell point")
+    assert_rejected(result, "the hand creeps towards the dwell point")
 
 
 def test_response_metrics_of_a_run_that_never_settles():
@@ -461,3 +479,5 @@ def test_check_result_is_validated():
         CheckResult("x", "maybe", "")
     with pytest.raises(ValueError, match="TuningSpec.overshoot"):
         TuningSpec(overshoot=math.nan)
+    with pytest.raises(ValueError, match="TuningSpec.settle_band"):
+        TuningSpec(settle_band=0.0)

@@ -1218,48 +1218,58 @@ def check_control_loop(func) -> CheckResult:
 
 @dataclass(frozen=True)
 class TuningSpec:
-    """What "well tuned" means in the tuning exercise: every number is an upper bound.
+    """What "well tuned" means in the tuning exercise: upper bounds, ``None`` for "not required".
 
     Parameters
     ----------
-    circle_rms, circle_max : float
+    circle_rms, circle_max : float or None
         End-effector distance error on the circle (``t >= circle_start``), RMS and largest, in m.
-    overshoot : float
+    saturation : float or None
+        Fraction of samples with a torque at its limit, between 0 and 1; 0 means never.
+    overshoot : float or None
         How far the hand may pass the dwell point along the line's direction, in m.
-    settling_time : float
+    settling_time : float or None
         Time in s after the line ends within which the hand must settle within
         ``settle_band`` of the dwell point (and stay there until the circle begins).
     settle_band : float
-        The settling band in m.
-    saturation : float
-        Fraction of samples with a torque at its limit, between 0 and 1.
+        The settling band in m, > 0.
 
     Examples
     --------
-    >>> TUNING_SPEC.circle_rms, TUNING_SPEC.saturation
-    (0.0012, 0.01)
+    >>> TUNING_SPEC.circle_rms, TUNING_SPEC.circle_max, TUNING_SPEC.saturation, TUNING_SPEC.overshoot
+    (0.0015, 0.004, 0.0, None)
     >>> TuningSpec(circle_rms=-1.0)
     Traceback (most recent call last):
     ...
-    ValueError: TuningSpec.circle_rms = -1.0 is not allowed: it must be a finite number > 0.
+    ValueError: TuningSpec.circle_rms = -1.0 is not allowed: a bound must be a finite number >= 0, or None for no bound.
     """
 
-    circle_rms: float = 1.2e-3
-    circle_max: float = 3.5e-3
-    overshoot: float = 2.5e-3
-    settling_time: float = 0.3
+    circle_rms: float | None = 1.5e-3
+    circle_max: float | None = 4.0e-3
+    saturation: float | None = 0.0
+    overshoot: float | None = None
+    settling_time: float | None = None
     settle_band: float = 1e-3
-    saturation: float = 0.01
 
     def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"TuningSpec.{field.name} = {value!r} is not allowed: it must be a finite number > 0.")
+        for name in ("circle_rms", "circle_max", "saturation", "overshoot", "settling_time"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"TuningSpec.{name} = {value!r} is not allowed: a bound must be a finite number "
+                                 ">= 0, or None for no bound.")
+        band = self.settle_band
+        if not (isinstance(band, (int, float)) and math.isfinite(band) and band > 0):
+            raise ValueError(f"TuningSpec.settle_band = {band!r} is not allowed: it must be a finite number > 0 (m).")
+
+    def misses(self, name: str, value: float) -> bool:
+        """Whether ``value`` of the metric ``name`` is beyond its bound (never, without a bound)."""
+        bound = getattr(self, name)
+        return bound is not None and not value <= bound
 
 
-#: The spec of the tuning exercise. The paper's gains miss it (circle RMS 2.76 mm,
-#: max 4.70 mm, overshoot 2.93 mm); a stronger integral meets it.
+#: The specification of lesson 05 and its exercise: circle RMS below 1.5 mm, circle
+#: max below 4.0 mm, and never at the torque limit. The paper's gains miss all three
+#: (2.76 mm, 4.70 mm, one saturated sample).
 TUNING_SPEC = TuningSpec()
 
 
@@ -1335,35 +1345,48 @@ def response_metrics(result: SimulationResult, settle_band: float = TUNING_SPEC.
 
 
 def _spec_table(metrics: ResponseMetrics, spec: TuningSpec, limit: float):
-    """Rows ``(name, ok, text)`` comparing each metric with its bound."""
-    def row(name, value, bound, scale, unit, digits):
-        ok = value <= bound
+    """Rows ``(name, ok, text)`` comparing each metric with its bound, if it has one."""
+    def row(label, name, scale, unit, digits):
+        value, bound = getattr(metrics, name), getattr(spec, name)
+        ok = not spec.misses(name, value)
         shown = "never" if math.isinf(value) else f"{scale * value:.{digits}f}"
-        bound_text = f"(spec <= {scale * bound:.{digits}f} {unit})"
-        return name, ok, f"{shown:>7} {unit:<3}  {bound_text:<19} {'ok' if ok else 'too large'}"
-    rows = [row("circle RMS error", metrics.circle_rms, spec.circle_rms, 1e3, "mm", 2),
-            row("circle max error", metrics.circle_max, spec.circle_max, 1e3, "mm", 2),
-            row("overshoot at dwell", metrics.overshoot, spec.overshoot, 1e3, "mm", 2),
-            row(f"settling ({1e3 * spec.settle_band:g} mm)", metrics.settling_time, spec.settling_time, 1.0, "s", 2),
-            row("saturated samples", metrics.saturation, spec.saturation, 100.0, "%", 1)]
-    rows.append(("peak torque", True, f"{metrics.peak_torque:>7.2f} N m  (limit {limit:g} N m)"))
-    return rows
+        bound_text = "(not in the spec)" if bound is None else f"(spec <= {scale * bound:.{digits}f} {unit})"
+        verdict = "" if bound is None else "ok" if ok else "too large"
+        return label, ok, f"{shown:>7} {unit:<3}  {bound_text:<19} {verdict}".rstrip()
+    return [row("circle RMS error", "circle_rms", 1e3, "mm", 2),
+            row("circle max error", "circle_max", 1e3, "mm", 2),
+            row("saturated samples", "saturation", 100.0, "%", 1),
+            row("overshoot at dwell", "overshoot", 1e3, "mm", 2),
+            row(f"settling ({1e3 * spec.settle_band:g} mm)", "settling_time", 1.0, "s", 2),
+            ("peak torque", True, f"{metrics.peak_torque:>7.2f} N m  (limit {limit:g} N m)")]
 
 
 def _joint_diagnosis(result: SimulationResult):
-    """Per joint: end-effector error it causes on the circle, saturated fraction, early share, reversals."""
+    """Per joint: hand error it causes on the circle (RMS and at the worst sample), saturation, reversals.
+
+    Joint ``j``'s share of the hand error is ``|J[:, j]| |e_j|``, the distance the
+    hand moves when that joint alone is off by its error.
+    """
     scenario = result.scenario
     on_circle = result.t >= scenario.path.circle_start - 1e-9
-    error = result.q_des - result.q
-    columns = jacobian(result.q[on_circle], scenario.arm)           # (m, 2, 2): column j moves joint j
-    caused = np.sqrt(np.mean((np.linalg.norm(columns, axis=1) * error[on_circle]) ** 2, axis=0))
+    error = _wrapped(result.q_des - result.q)[on_circle]   # a joint that spun round is off by less than a turn
+    lever = np.linalg.norm(jacobian(result.q[on_circle], scenario.arm), axis=1)   # (m, 2): |J[:, j]|
+    caused = np.abs(lever * error)
+    hand = np.hypot(result.xe - result.xe_d, result.ye - result.ye_d)[on_circle]
+    worst = int(np.argmax(hand))
     at_limit = np.abs(result.tau) >= scenario.torque_limit * (1 - 1e-12)
-    early = result.t < 1.0
-    early_share = np.where(at_limit.any(axis=0), (at_limit & early[:, None]).sum(axis=0)
-                           / np.maximum(at_limit.sum(axis=0), 1), 0.0)
+    # The three PID terms, rebuilt from the run, averaged over the samples where each joint is at its limit.
+    full_error = result.q_des - result.q
+    terms = np.stack([np.asarray(scenario.kp) * full_error,
+                      np.asarray(scenario.ki) * np.cumsum(full_error, axis=0) * scenario.dt,
+                      np.asarray(scenario.kd) * np.diff(full_error, axis=0, prepend=0.0) / scenario.dt])
+    pushing = np.array([np.abs(terms[:, at_limit[:, j], j]).mean(axis=1) if at_limit[:, j].any() else np.zeros(3)
+                        for j in range(2)])                                                 # (joint, term)
     # Sign changes of the joint error on the circle: a few per lap is tracking, many is ringing.
-    reversals = np.count_nonzero(np.diff(np.sign(error[on_circle]), axis=0), axis=0)
-    return caused, at_limit.mean(axis=0), early_share, reversals
+    reversals = np.count_nonzero(np.diff(np.sign(error), axis=0), axis=0)
+    return {"rms": np.sqrt(np.mean(caused**2, axis=0)), "at_worst": caused[worst],
+            "worst_time": float(result.t[on_circle][worst]), "saturated": at_limit.mean(axis=0),
+            "pushing": pushing, "reversals": reversals}
 
 
 def _gain_text(name, values):
@@ -1373,39 +1396,51 @@ def _gain_text(name, values):
 def _tuning_advice(result: SimulationResult, metrics: ResponseMetrics, spec: TuningSpec) -> list[str]:
     """Which gain to move and why, most urgent first, from what the run did."""
     s = result.scenario
-    caused, saturated, early_share, reversals = _joint_diagnosis(result)
+    d = _joint_diagnosis(result)
     laps = (s.t_final - s.path.circle_start) / s.path.period
-    ringing = reversals > 12 * max(laps, 0.25)
+    ringing = d["reversals"] > 12 * max(laps, 0.25)
     advice = []
-    if metrics.saturation > spec.saturation:
-        j = int(np.argmax(saturated))
-        if early_share[j] > 0.5:
-            advice.append(f"joint {j + 1} is at its torque limit in {100 * saturated[j]:.1f} % of the samples, mostly "
-                          f"in the first second, where the arm leaves its stretched start pose: the D term multiplies "
-                          f"every change of error by Kd/dt = {s.kd[j] / s.dt:g}, so lower Kd on joint {j + 1} "
-                          f"(now {s.kd[j]:g}), or Kp.")
+    if spec.misses("saturation", metrics.saturation):
+        j = int(np.argmax(d["saturated"]))
+        term = int(np.argmax(d["pushing"][j]))
+        share = f"joint {j + 1} is at its torque limit in {100 * d['saturated'][j]:.1f} % of the samples"
+        if term == 2:
+            advice.append(f"{share}, pushed there mostly by the D term: it multiplies every change of error by "
+                          f"Kd/dt = {s.kd[j] / s.dt:g}, and the error jumps where the arm leaves its stretched start "
+                          f"pose. Lower Kd on joint {j + 1} (now {s.kd[j]:g}).")
+        elif term == 1:
+            advice.append(f"{share}, pushed there mostly by the I term: the integral winds up while the torque is "
+                          f"clipped (this PID has no anti-windup). Lower Ki on joint {j + 1} (now {s.ki[j]:g}).")
         else:
-            advice.append(f"joint {j + 1} keeps hitting its torque limit ({100 * saturated[j]:.1f} % of the samples): "
-                          f"its gains ask for more torque than the motor has; lower Kp and Kd on joint {j + 1} "
-                          f"(now {s.kp[j]:g} and {s.kd[j]:g}).")
-    failing_tracking = metrics.circle_rms > spec.circle_rms or metrics.circle_max > spec.circle_max
-    slow = metrics.settling_time > spec.settling_time
-    if (failing_tracking or slow) and ringing.any():
-        j = int(np.argmax(np.where(ringing, caused, -1.0)))
-        advice.append(f"joint {j + 1} rings: its error changes sign {reversals[j]} times on the circle, so its "
-                      f"loop has too little damping for its gains: raise Kd on joint {j + 1} (now {s.kd[j]:g}), "
-                      f"or lower the gain you raised last (Kp = {s.kp[j]:g}, Ki = {s.ki[j]:g}).")
-    elif failing_tracking:
-        j = int(np.argmax(caused))
+            advice.append(f"{share}, pushed there mostly by the P term: the gain asks for more torque than the "
+                          f"motor has for errors this large. Lower Kp on joint {j + 1} (now {s.kp[j]:g}).")
+    if advice and metrics.saturation > 0.05:
+        return advice  # a run that lives at the torque limit says nothing yet about the other gains
+    too_far = spec.misses("circle_rms", metrics.circle_rms) or spec.misses("circle_max", metrics.circle_max)
+    slow = spec.misses("settling_time", metrics.settling_time)
+    if (too_far or slow) and ringing.any():
+        j = int(np.argmax(np.where(ringing, d["rms"], -1.0)))
+        advice.append(f"joint {j + 1} rings: its error changes sign {d['reversals'][j]} times on the circle, so its "
+                      f"loop has too little damping for its gains: raise Kd on joint {j + 1} (now {s.kd[j]:g}), or "
+                      f"lower the gain you raised last (Kp = {s.kp[j]:g}, Ki = {s.ki[j]:g}).")
+    elif spec.misses("circle_rms", metrics.circle_rms):
+        j = int(np.argmax(d["rms"]))
         advice.append(f"on the circle the hand lags its reference; joint {j + 1} causes most of the error "
-                      f"({1e3 * caused[j]:.2f} mm RMS, joint {2 - j}: {1e3 * caused[1 - j]:.2f} mm). The circle "
+                      f"({1e3 * d['rms'][j]:.2f} mm RMS, joint {2 - j}: {1e3 * d['rms'][1 - j]:.2f} mm). The circle "
                       f"keeps changing the torque gravity needs, and with Ki = {s.ki[j]:g} the integral builds it "
                       f"up too slowly, so a proportional error has to supply it: raise Ki on joint {j + 1} "
-                      f"(try doubling it), then Kp.")
+                      f"(try doubling it).")
+    elif spec.misses("circle_max", metrics.circle_max):
+        j = int(np.argmax(d["at_worst"]))
+        when = (", just after the circle starts from rest at full speed"
+                if d["worst_time"] - s.path.circle_start < 0.5 else "")
+        advice.append(f"the largest miss, {1e3 * metrics.circle_max:.2f} mm, comes at t = {d['worst_time']:.2f} s"
+                      f"{when}; joint {j + 1} causes most of it ({1e3 * d['at_worst'][j]:.2f} mm). A stiffer joint "
+                      f"follows a sudden change sooner: raise Kp on joint {j + 1} (now {s.kp[j]:g}).")
     elif slow:
         advice.append("the hand creeps towards the dwell point: raise Ki so that the integral removes the "
                       "remaining error sooner.")
-    if metrics.overshoot > spec.overshoot:
+    if spec.misses("overshoot", metrics.overshoot):
         advice.append(f"the hand shoots {1e3 * metrics.overshoot:.2f} mm past the dwell point: the error "
                       f"integrated along the line keeps pushing after the reference stops. Removing that lag "
                       f"(a stronger Ki) also removes the push; more damping on joint 1 (Kd, now {s.kd[0]:g}) "
@@ -1429,9 +1464,10 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
     ``scenario`` (default :func:`~twolink_lib.paper_scenario`) with the gains,
     prints every metric of :func:`response_metrics` against its bound and,
     when a bound is missed, which gain to move and why: a torque at its limit
-    (lower Kd or Kp on that joint), a ringing joint (lower Ki or raise Kd), a
-    lagging circle (raise Ki on the joint that causes most of the error), an
-    overshoot at the dwell, or a loop that went unstable.
+    (lower the gain whose term pushes it there), a ringing joint (raise Kd or
+    lower the gain raised last), a lagging circle (raise Ki on the joint that
+    causes most of the error), a large miss where the circle starts (raise Kp),
+    an overshoot at the dwell, or a loop that went unstable.
 
     Parameters
     ----------
@@ -1451,20 +1487,20 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
     --------
     >>> result = check_tuning(((20, 20), (40, 40), (2, 0.1)))   # the paper's gains miss the spec
     tuning: not yet right. Kp = (20, 20), Ki = (40, 40), Kd = (2, 0.1) on the paper's run:
-      circle RMS error:      2.76 mm   (spec <= 1.20 mm)   too large
-      circle max error:      4.70 mm   (spec <= 3.50 mm)   too large
-      overshoot at dwell:    2.93 mm   (spec <= 2.50 mm)   too large
-      settling (1 mm):       0.25 s    (spec <= 0.30 s)    ok
-      saturated samples:      0.1 %    (spec <= 1.0 %)     ok
+      circle RMS error:      2.76 mm   (spec <= 1.50 mm)   too large
+      circle max error:      4.70 mm   (spec <= 4.00 mm)   too large
+      saturated samples:      0.1 %    (spec <= 0.0 %)     too large
+      overshoot at dwell:    2.93 mm   (not in the spec)
+      settling (1 mm):       0.25 s    (not in the spec)
       peak torque:          10.00 N m  (limit 10 N m)
-      what to move:       on the circle the hand lags its reference; joint 1 causes most of the error
+      what to move:       joint 1 is at its torque limit in 0.1 % of the samples, pushed there mostly by
+                          the D term: it multiplies every change of error by Kd/dt = 200, and the error
+                          jumps where the arm leaves its stretched start pose. Lower Kd on joint 1 (now
+                          2).
+      and then:           on the circle the hand lags its reference; joint 1 causes most of the error
                           (2.17 mm RMS, joint 2: 1.02 mm). The circle keeps changing the torque gravity
                           needs, and with Ki = 40 the integral builds it up too slowly, so a
-                          proportional error has to supply it: raise Ki on joint 1 (try doubling it),
-                          then Kp.
-      and then:           the hand shoots 2.93 mm past the dwell point: the error integrated along the
-                          line keeps pushing after the reference stops. Removing that lag (a stronger
-                          Ki) also removes the push; more damping on joint 1 (Kd, now 2) brakes it.
+                          proportional error has to supply it: raise Ki on joint 1 (try doubling it).
     """
     task = "tuning"
     base = scenario if scenario is not None else paper_scenario()

@@ -1,0 +1,233 @@
+"""exercises/ is generated from solutions/, holds no solution, and `make exercises` never loses a student's work.
+
+The refusal tests run tools/make_exercises.py on a copy of the notebooks in a
+temporary git repository, never on the real tree. The nbgrader test drives a
+real nbgrader course (generate_assignment, autograde, export) in a temporary
+folder, as an instructor would.
+"""
+
+import csv
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
+BEGIN, END = "### BEGIN SOLUTION", "### END SOLUTION"
+
+
+def load_tool():
+    spec = importlib.util.spec_from_file_location("make_exercises", ROOT / "tools" / "make_exercises.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+make_exercises = load_tool()
+
+
+def solution_regions(cell):
+    """The lines of each solution region of a cell, markers excluded."""
+    regions, current = [], None
+    for line in cell.source.splitlines():
+        if BEGIN in line:
+            current = []
+        elif END in line:
+            regions.append(current)
+            current = None
+        elif current is not None:
+            current.append(line)
+    return regions
+
+
+def test_there_is_one_solution_per_lesson_from_01_to_06():
+    assert [p.stem for p in SOLUTIONS] == ["01_dynamics_derivation", "02_kinematics", "03_open_loop_simulation",
+                                           "04_closed_loop_pid", "05_pid_tuning", "06_matlab_vs_python"]
+
+
+def test_regenerating_gives_exactly_the_committed_exercises(tmp_path):
+    assert make_exercises.main(["--solutions", str(ROOT / "solutions"), "--exercises", str(tmp_path)]) == 0
+    generated = sorted(p.name for p in tmp_path.glob("*.ipynb"))
+    tracked = subprocess.run(["git", "ls-files", "*.ipynb"], cwd=ROOT / "exercises", capture_output=True, text=True)
+    committed = sorted(Path(name).name for name in tracked.stdout.split()) if tracked.returncode == 0 else \
+        sorted(p.name for p in (ROOT / "exercises").glob("*.ipynb"))
+    assert generated == committed == [p.name for p in SOLUTIONS]
+    stale = [name for name in generated
+             if (tmp_path / name).read_bytes() != (ROOT / "exercises" / name).read_bytes()]
+    assert not stale, f"exercises/ is out of date with solutions/ for {stale}: run `make exercises` and commit"
+
+
+@pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda p: p.stem)
+def test_no_solution_is_left_in_the_exercise(solution):
+    exercise = nbformat.read(ROOT / "exercises" / solution.name, as_version=4)
+    text = nbformat.writes(exercise)
+    assert "BEGIN SOLUTION" not in text and "END SOLUTION" not in text
+    cleared = {cell.id: cell for cell in exercise.cells}
+    tasks = 0
+    for cell in nbformat.read(solution, as_version=4).cells:
+        for region in solution_regions(cell):
+            tasks += 1
+            assert "raise NotImplementedError()" in cleared[cell.id].source
+            left = [line for line in region if line.strip() and line.strip() in cleared[cell.id].source]
+            assert not left, f"solution code left in exercise cell {cell.id!r}: {left}"
+    assert tasks >= 1
+
+
+@pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda p: p.stem)
+def test_exercises_are_unexecuted_and_solutions_executed_with_every_check_passed(solution):
+    exercise = nbformat.read(ROOT / "exercises" / solution.name, as_version=4)
+    assert all(not cell.get("outputs") and cell.get("execution_count") is None
+               for cell in exercise.cells if cell.cell_type == "code")
+    executed = nbformat.read(solution, as_version=4)
+    checks = [cell for cell in executed.cells if cell.metadata.get("nbgrader", {}).get("grade")]
+    assert checks, "every solution has at least one check"
+    for cell in checks:
+        results = [out.data["text/plain"] for out in cell.outputs if out.output_type == "execute_result"]
+        printed = "".join(out.text for out in cell.outputs if out.output_type == "stream")
+        assert results == ["1.0"] and ": passed." in printed, f"check cell {cell.id!r} did not pass:\n{printed}"
+
+
+@pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda p: p.stem)
+def test_nbgrader_metadata_marks_every_solution_and_every_check(solution):
+    notebook = nbformat.read(solution, as_version=4)
+    grade_ids = []
+    for cell in notebook.cells:
+        grading = cell.metadata.get("nbgrader")
+        if BEGIN in cell.source:
+            assert grading and grading["solution"] and not grading["grade"], cell.id
+        if cell.cell_type == "code" and "check_" in cell.source and ".score" in cell.source:
+            assert grading and grading["grade"] and grading["points"] == 1 and grading["locked"], cell.id
+        if grading:
+            grade_ids.append(grading["grade_id"])
+    assert len(grade_ids) == len(set(grade_ids)), "nbgrader grade_ids must be unique in a notebook"
+
+
+# --- make exercises never loses work -------------------------------------------------------
+
+def git(repo, *args):
+    environment = {**os.environ, "GIT_AUTHOR_NAME": "student", "GIT_AUTHOR_EMAIL": "student@example.org",
+                   "GIT_COMMITTER_NAME": "student", "GIT_COMMITTER_EMAIL": "student@example.org"}
+    subprocess.run(["git", *args], cwd=repo, check=True, capture_output=True, env=environment)
+
+
+@pytest.fixture
+def course_copy(tmp_path):
+    """A git repository holding a copy of solutions/ and exercises/, everything committed."""
+    repo = tmp_path / "course"
+    for folder in ("solutions", "exercises"):
+        shutil.copytree(ROOT / folder, repo / folder)
+    git(repo, "init", "-q")
+    git(repo, "add", ".")
+    git(repo, "commit", "-q", "-m", "the course")
+    return repo
+
+
+def run_tool(repo, capsys):
+    code = make_exercises.main(["--solutions", str(repo / "solutions"), "--exercises", str(repo / "exercises")])
+    captured = capsys.readouterr()
+    return code, captured.out + captured.err
+
+
+def edit_title(path, title):
+    notebook = json.loads(path.read_text())
+    notebook["cells"][0]["source"] = [title]
+    path.write_text(json.dumps(notebook))
+
+
+def test_committed_exercises_regenerate_without_changes(course_copy, capsys):
+    code, said = run_tool(course_copy, capsys)
+    assert code == 0 and "0 written, 6 already up to date" in said
+
+
+@pytest.mark.parametrize("how", ["modified", "staged", "untracked"])
+def test_a_student_edit_is_never_overwritten(course_copy, capsys, how):
+    exercise = course_copy / "exercises" / "02_kinematics.ipynb"
+    edit_title(exercise, "# my answers, not committed")
+    if how == "staged":
+        git(course_copy, "add", "exercises/02_kinematics.ipynb")
+    elif how == "untracked":
+        git(course_copy, "rm", "-q", "--cached", "exercises/02_kinematics.ipynb")
+    # A changed solution would regenerate another exercise too: nothing at all may be written.
+    edit_title(course_copy / "solutions" / "03_open_loop_simulation.ipynb", "# a new title")
+    other_before = (course_copy / "exercises" / "03_open_loop_simulation.ipynb").read_bytes()
+    student_before = exercise.read_bytes()
+
+    code, said = run_tool(course_copy, capsys)
+
+    assert code == 1
+    assert exercise.read_bytes() == student_before
+    assert (course_copy / "exercises" / "03_open_loop_simulation.ipynb").read_bytes() == other_before
+    assert "02_kinematics.ipynb" in said and "nothing was written" in said
+    for way_to_keep in ("cp ", "git commit", "git stash"):
+        assert way_to_keep in said
+
+
+def test_an_untracked_exercise_identical_to_the_generated_one_is_fine(course_copy, capsys):
+    git(course_copy, "rm", "-q", "--cached", "exercises/02_kinematics.ipynb")
+    code, said = run_tool(course_copy, capsys)
+    assert code == 0
+
+
+def test_committed_work_can_be_regenerated_because_git_keeps_it(course_copy, capsys):
+    exercise = course_copy / "exercises" / "02_kinematics.ipynb"
+    committed = exercise.read_bytes()
+    edit_title(exercise, "# my answers, committed")
+    git(course_copy, "commit", "-q", "-am", "my answers")
+    code, said = run_tool(course_copy, capsys)
+    assert code == 0 and "1 written" in said and exercise.read_bytes() == committed
+
+
+def test_outside_git_an_edited_exercise_is_not_overwritten(tmp_path, capsys):
+    for folder in ("solutions", "exercises"):
+        shutil.copytree(ROOT / folder, tmp_path / folder)
+    exercise = tmp_path / "exercises" / "05_pid_tuning.ipynb"
+    edit_title(exercise, "# downloaded as a zip, then edited")
+    before = exercise.read_bytes()
+    code, said = run_tool(tmp_path, capsys)
+    assert code == 1 and exercise.read_bytes() == before and "not committed to git" in said
+
+
+# --- nbgrader, as an instructor uses it ------------------------------------------------------
+
+@pytest.mark.slow
+def test_nbgrader_generates_grades_and_exports_from_a_solution(tmp_path):
+    """generate_assignment on a solution, then autograde three students: solved, wrong elbow, untouched."""
+    course = tmp_path / "course"
+    (course / "source" / "ex02").mkdir(parents=True)
+    shutil.copy(ROOT / "solutions" / "02_kinematics.ipynb", course / "source" / "ex02")
+    (course / "nbgrader_config.py").write_text('c = get_config()\nc.CourseDirectory.course_id = "twolink"\n')
+    environment = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+
+    def nbgrader(*args):
+        subprocess.run([sys.executable, "-m", "nbgrader", *args], cwd=course, env=environment, check=True,
+                       capture_output=True)
+
+    nbgrader("generate_assignment", "ex02", "--force")
+    release = course / "release" / "ex02" / "02_kinematics.ipynb"
+    released = nbformat.read(release, as_version=4)
+    ours = nbformat.read(ROOT / "exercises" / "02_kinematics.ipynb", as_version=4)
+    assert [c.source for c in released.cells] == [c.source for c in ours.cells]
+
+    answers = {c.id: c.source for c in nbformat.read(ROOT / "solutions" / "02_kinematics.ipynb", as_version=4).cells}
+    students = {"alice": answers, "bob": {**answers, "task-ik": answers["task-ik"].replace(
+        'sign = 1.0 if elbow == "down"', 'sign = 1.0 if elbow == "up"')}, "carol": {}}
+    for student, sources in students.items():
+        submission = nbformat.read(release, as_version=4)
+        for cell in submission.cells:
+            if cell.metadata.get("nbgrader", {}).get("solution") and cell.id in sources:
+                cell.source = "\n".join(line for line in sources[cell.id].splitlines() if "SOLUTION" not in line)
+        folder = course / "submitted" / student / "ex02"
+        folder.mkdir(parents=True)
+        nbformat.write(submission, folder / "02_kinematics.ipynb")
+    nbgrader("autograde", "ex02", "--create", "--force")
+    nbgrader("export")
+    with open(course / "grades.csv", newline="") as table:
+        scores = {row["student_id"]: (float(row["score"]), float(row["max_score"])) for row in csv.DictReader(table)}
+    assert scores == {"alice": (2.0, 2.0), "bob": (1.0, 2.0), "carol": (0.0, 2.0)}
