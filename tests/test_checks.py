@@ -282,8 +282,14 @@ def test_pid_step_rejects(wrong, hint):
     assert_rejected(check_pid_step(wrong), hint)
 
 
+def in_place_pid(error, previous_error, integral, kp, ki, kd, dt, limit):
+    integral += error * dt   # changes the caller's array: the check must not be fooled by it
+    return np.clip(kp * error + ki * integral + kd * (error - previous_error) / dt, -limit, limit), integral
+
+
 def test_pid_step_accepts_hand_written_answers():
     assert_accepted(check_pid_step(pid))
+    assert_accepted(check_pid_step(in_place_pid))
     assert_accepted(check_pid_step(lambda e, pe, i, kp, ki, kd, dt, lim: (
         np.clip(kp * e + ki * (i + e * dt) + kd * (e - pe) / dt, -lim, lim), i + e * dt)))
 

@@ -185,7 +185,13 @@ def _close(expected, received, *, rtol: float = 1e-6, atol: float = 1e-9) -> boo
 
 
 def _quietly(func, args):
-    """Call ``func(*args)`` with numpy's and Python's warnings silenced: wrong answers are judged, not warned about."""
+    """Call ``func(*args)`` on copies of its array arguments, with warnings silenced.
+
+    Copies, because a student's ``integral += error * dt`` changes the array
+    it was given, which must not change the next answer compared with it;
+    silenced, because wrong answers are judged, not warned about.
+    """
+    args = tuple(np.array(a) if isinstance(a, np.ndarray) else a for a in args)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         return func(*args)
@@ -1262,7 +1268,11 @@ class TuningSpec:
             raise ValueError(f"TuningSpec.settle_band = {band!r} is not allowed: it must be a finite number > 0 (m).")
 
     def misses(self, name: str, value: float) -> bool:
-        """Whether ``value`` of the metric ``name`` is beyond its bound (never, without a bound)."""
+        """Whether ``value`` of the metric ``name`` is beyond its bound (never, without a bound).
+
+        >>> TUNING_SPEC.misses("circle_rms", 2.76e-3), TUNING_SPEC.misses("overshoot", 1.0)
+        (True, False)
+        """
         bound = getattr(self, name)
         return bound is not None and not value <= bound
 
