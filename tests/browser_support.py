@@ -161,16 +161,18 @@ def block_other_hosts(page, blocked: list[str]) -> None:
 
 
 def run_all_cells(page, timeout_ms: float = 90_000) -> None:
-    """Lab's Run > Run All Cells, once the notebook's kernel is idle.
+    """Lab's Edit > Clear Outputs of All Cells, then Run > Run All Cells, once the kernel is idle.
 
-    Asked too early, Lab answers with its "Select Kernel" dialog; the status bar's
-    "| Idle" says the kernel is up.
+    Clearing first means that any output found afterwards comes from this run,
+    not from the saved notebook. Asked too early, Lab answers "Run All" with its
+    "Select Kernel" dialog; the status bar's "| Idle" says the kernel is up.
     """
     page.wait_for_function("() => document.querySelector('.jp-StatusBar-Widget') && "
                            "document.querySelector('.jp-StatusBar-Widget').innerText.includes('| Idle')",
                            timeout=timeout_ms)
-    page.get_by_role("menuitem", name="Run", exact=True).click()
-    page.get_by_role("menuitem", name="Run All Cells", exact=True).click()
+    for menu, item in (("Edit", "Clear Outputs of All Cells"), ("Run", "Run All Cells")):
+        page.get_by_role("menuitem", name=menu, exact=True).click()
+        page.get_by_role("menuitem", name=item, exact=True).click()
 
 
 def canvas_picture(page, canvas_selector: str) -> str:

@@ -105,7 +105,8 @@ def wait_for_new_metrics(page, old):
 
 
 def test_lab_dashboard_reacts_to_the_keyboard_as_fast_as_a_trivial_slider(browser, blocked, lab, capsys):
-    dashboard = open_and_run(browser, blocked, lab, NOTEBOOK.name, "body", "well damped: RMS")
+    # The last cell's output: with the saved outputs cleared first, it means the whole notebook has run.
+    dashboard = open_and_run(browser, blocked, lab, NOTEBOOK.name, "body", "well damped: circle RMS")
     dashboard.locator(".twolink-metrics").scroll_into_view_if_needed()
     before_text = metrics(dashboard)
     assert before_text.startswith("circle error RMS 2.76 mm, max 4.70 mm")
