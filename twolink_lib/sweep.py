@@ -171,7 +171,7 @@ def _gain_sets(**gains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                          "N rows, or be a single pair used for every set.")
     count = counts.pop() if counts else 1
     # Always a fresh, writable, contiguous copy: one array type, so numba compiles the kernel once.
-    return tuple(np.array(np.broadcast_to(arrays[name], (count, 2))) for name in gains)
+    return tuple(np.array(np.broadcast_to(arrays[name], (count, 2)), order="C") for name in gains)
 
 
 def _metrics(scenario: Scenario, t, states, q_des, tau, xe_d, ye_d) -> dict[str, np.ndarray]:
