@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from twolink_lib import PIDOptions, SimulationError, paper_scenario, simulate
-from twolink_lib.sweep import _CHUNK, simulate_batch
+from twolink_lib.sweep import _CHUNK, _closed_loop_batch, simulate_batch
 
 METRICS = ("circle_rms", "circle_max", "max_joint_error", "max_torque", "saturation")
 
@@ -114,3 +114,12 @@ def test_bad_scenario_and_substeps_are_refused():
         simulate_batch({}, [1, 1], [1, 1], [1, 1])
     with pytest.raises(ValueError, match="substeps = 0 is not allowed"):
         simulate_batch(paper_scenario(), [1, 1], [1, 1], [1, 1], substeps=0)
+
+
+def test_the_kernel_is_compiled_once_whatever_the_inputs_look_like():
+    # A second compile costs seconds; every layout and number type must reach the kernel alike.
+    scenario = dataclasses.replace(paper_scenario(), t_final=1.0,
+                                   pid=PIDOptions(anti_windup="back-calculation", tracking_gain=30))
+    simulate_batch(scenario, kp=np.asfortranarray(np.full((3, 2), 20.0)), ki=[40, 40], kd=[[2, 0.1]] * 3)
+    simulate_batch(paper_scenario(), kp=np.full((4, 2), 20.0)[::-1], ki=(40, 40), kd=np.array([2, 0.1]))
+    assert len(_closed_loop_batch.signatures) == 1, _closed_loop_batch.signatures

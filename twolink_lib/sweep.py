@@ -127,6 +127,8 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
     q_des = np.ascontiguousarray(joint_reference(scenario.path, t, scenario.arm, scenario.elbow))
     xe_d, ye_d = scenario.path.position(t)
     anti_windup, on_measurement, filter_coefficient, tracking_gain = scenario.pid.codes(scenario.dt)
+    # Plain types, so that a tracking gain given as an int does not cost a new compile.
+    codes = (int(anti_windup), bool(on_measurement), float(filter_coefficient), float(tracking_gain))
     count = kp.shape[0]
     metrics = {name: np.empty(count) for name in ("circle_rms", "circle_max", "max_joint_error",
                                                   "max_torque", "saturation")}
@@ -135,8 +137,7 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
         sets = slice(first, first + _CHUNK)
         states, tau, failed_at = _closed_loop_batch(
             q_des, np.asarray(scenario.initial_state, dtype=float), scenario.arm.coefficients(),
-            kp[sets], ki[sets], kd[sets], scenario.dt, scenario.torque_limit, substeps,
-            anti_windup, on_measurement, filter_coefficient, tracking_gain)
+            kp[sets], ki[sets], kd[sets], scenario.dt, scenario.torque_limit, substeps, *codes)
         chunk = _metrics(scenario, t, states, q_des, tau, xe_d, ye_d)
         for name, values in chunk.items():
             values[failed_at >= 0] = math.nan
