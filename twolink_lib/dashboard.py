@@ -27,13 +27,13 @@ import numpy as np
 
 from .kinematics import UnreachableTargetError
 from .pid import ANTI_WINDUP_MODES, DERIVATIVE_MODES, PIDOptions
-from .plotting import ACTUAL_STYLE, arm_points, draw_arm, plot_joint_angles, plot_path, plot_torques
+from .plotting import arm_points, draw_arm, plot_joint_angles, plot_path, plot_torques
 from .scenario import PAPER_GAINS, Scenario, paper_scenario
 from .simulate import SimulationError, SimulationResult, simulate
 
-__all__ = ["run_dashboard_model", "DashboardState", "DashboardFigure", "TuningDashboard",
-           "DEFAULT_VALUES", "PRESETS", "SAMPLE_TIMES", "GAIN_RANGES", "TORQUE_LIMIT_RANGE",
-           "FIGURE_SIZE", "make_axes"]
+__all__ = ["run_dashboard_model", "scenario_from_values", "metrics_line", "DashboardState", "DashboardFigure",
+           "TuningDashboard", "DEFAULT_VALUES", "PRESETS", "SAMPLE_TIMES", "GAIN_RANGES", "TORQUE_LIMIT_RANGE",
+           "T_FINAL", "FIGURE_SIZE", "make_axes"]
 
 #: The run's duration in s; every entry of :data:`SAMPLE_TIMES` divides it exactly.
 T_FINAL = paper_scenario().t_final
@@ -294,7 +294,7 @@ class DashboardFigure:
         self.show(state)
 
     def show(self, state: DashboardState) -> None:
-        """Put ``state`` on the plots (line data only; call ``canvas.draw_idle()`` after)."""
+        """Put ``state`` on the plots (line data and limits only; call :meth:`redraw` after)."""
         result = state.result
         if result is not None:
             for j in range(2):
