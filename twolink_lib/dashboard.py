@@ -479,7 +479,8 @@ class TuningDashboard:
         self.plots.show(self.state)
         self.plots.redraw()
         colour = "#b00020" if self.state.diverged else "inherit"
-        self.metrics.value = f'<span style="color: {colour}">{html.escape(self.state.message)}</span>'
+        self.metrics.value = (f'<span style="color: {colour}; font-size: 1.15em; font-weight: 600">'
+                              f'{html.escape(self.state.message)}</span>')
 
     def _run(self, values: dict, last: DashboardState | None) -> None:
         self.state = run_dashboard_model(values, last)
