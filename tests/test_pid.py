@@ -102,3 +102,11 @@ def test_options_validation():
     with pytest.raises(ValueError, match="tracking_gain"):
         PIDOptions(tracking_gain=0.0)
     assert np.isclose(PIDOptions(derivative_filter=0.01).codes(0.01)[2], 0.5)
+
+
+def test_back_calculation_survives_a_vanishing_integral_gain():
+    """Found by hypothesis: Ki = 1e-311 made the correction (u_clipped - u) / Ki overflow to inf."""
+    pid = PID(kp=[0], ki=[2.2e-311], kd=[1], dt=0.03125, limit=1.0,
+              options=PIDOptions(anti_windup="back-calculation"))
+    outputs = [pid.step([0.0], [1.0]) for _ in range(3)]
+    assert np.isfinite(outputs).all() and np.isfinite(pid.integral).all()

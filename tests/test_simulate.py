@@ -117,3 +117,30 @@ def test_same_code_runs_without_the_compiler():
     plain = np.array(json.loads(output.stdout))
     compiled = simulate(dataclasses.replace(paper_scenario(), t_final=1.0)).q
     assert np.abs(plain - compiled).max() < 1e-12
+
+
+def test_an_edit_to_the_control_law_reaches_the_cached_kernel(tmp_path):
+    """numba alone would keep using a cached kernel compiled from the old pid.py."""
+    import shutil
+
+    import twolink_lib
+
+    package = tmp_path / "twolink_lib"
+    shutil.copytree(os.path.dirname(twolink_lib.__file__), package,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    script = ("import sys; sys.path.insert(0, '.'); import dataclasses, twolink_lib as t;"
+              "print(float(t.simulate(dataclasses.replace(t.paper_scenario(), t_final=1.0)).tau[0, 0]))")
+
+    def first_torque():
+        env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+        done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, check=True)
+        return float(done.stdout)
+
+    assert first_torque() == 0.0  # the paper's start: no error, no torque
+    pid_source = package / "pid.py"
+    law = "    u = kp * error + ki * new_integral + kd * derivative\n"
+    text = pid_source.read_text()
+    assert law in text
+    pid_source.write_text(text.replace(law, law.rstrip("\n") + " + 0.5\n", 1))
+    assert first_torque() == 0.5

@@ -161,7 +161,10 @@ def pid_update(error, measured, integral, previous_error, previous_measured, pre
         u = kp * error + ki * new_integral + kd * derivative
         clipped = min(max(u, u_min), u_max)
     elif anti_windup_code == 2 and ki > 0.0:
-        new_integral += tracking_gain * dt * (clipped - u) / ki
+        excess = tracking_gain * dt * (clipped - u)
+        # Dividing by a vanishing Ki (say 1e-311) would overflow the integral; its term is nil anyway.
+        if abs(excess) < ki * 1e300:
+            new_integral += excess / ki
     return clipped, new_integral, derivative
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -35,6 +36,27 @@ ENGINES = ("fast", "reference")
 # Beyond these the run has blown up even if the numbers are still finite.
 _MAX_SPEED = 1e4   # rad/s
 _MAX_ANGLE = 1e6   # rad
+
+
+def _drop_stale_compiled_kernels() -> None:
+    """Delete cached compiled kernels that are older than the code they were built from.
+
+    numba recompiles a cached kernel only when the file that defines it
+    changes, but the kernels here also compile in the formulas of
+    ``dynamics.py`` and the control law of ``pid.py``. Without this, an edit
+    to either would be silently ignored by the fast engine.
+    """
+    package = Path(__file__).parent
+    newest = max((package / name).stat().st_mtime for name in ("dynamics.py", "pid.py", "simulate.py", "sweep.py"))
+    for index in (package / "__pycache__").glob("*.nbi"):
+        try:
+            if index.stat().st_mtime < newest:
+                index.unlink()
+        except FileNotFoundError:  # another process removed it first
+            pass
+
+
+_drop_stale_compiled_kernels()
 
 
 class SimulationError(RuntimeError):
