@@ -27,7 +27,8 @@ $(STAMP): environment.txt pyproject.toml
 setup: $(STAMP)
 
 lab: setup
-	$(BIN)/jupyter lab --notebook-dir=. --LabApp.news_url=None $(if $(CI),--no-browser,) notebooks/00_start_here.ipynb
+	$(BIN)/jupyter lab --notebook-dir=. --LabApp.news_url=None $(if $(CI),--no-browser,) \
+		$(if $(filter 0,$(shell id -u)),--allow-root,) notebooks/00_start_here.ipynb
 
 test: setup
 	$(PY) tools/run_tests.py

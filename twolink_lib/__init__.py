@@ -3,6 +3,7 @@
 The helper library of the course. Data flows one way:
 
     ArmParams, LineDwellCircle  ->  Scenario  ->  simulate()  ->  SimulationResult  ->  plotting
+                                             simulate_batch()  ->  BatchMetrics        ->  dashboard
 
 Conventions: ``theta1`` from the +x axis, ``theta2`` relative to link 1,
 counter-clockwise positive, radians; gravity along -y; SI units; state
@@ -24,6 +25,7 @@ from .kinematics import UnreachableTargetError, forward_kinematics, inverse_kine
 from .pid import PID, PIDOptions
 from .scenario import PAPER_GAINS, Scenario, paper_scenario
 from .simulate import SimulationError, SimulationResult, simulate
+from .sweep import BatchMetrics, simulate_batch
 from .trajectory import PAPER_PATH, LineDwellCircle, joint_reference
 
 __version__ = "0.1.0"
@@ -37,4 +39,5 @@ __all__ = [
     "PID", "PIDOptions",
     "Scenario", "paper_scenario", "PAPER_GAINS",
     "simulate", "SimulationResult", "SimulationError",
+    "simulate_batch", "BatchMetrics",
 ]
