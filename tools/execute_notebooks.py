@@ -4,7 +4,8 @@ Used by `make notebooks` for the lessons and the solutions, which are
 committed executed so that nbval can compare real results. Each notebook runs
 in its own folder; nothing is written unless the whole notebook succeeded, so
 a failing cell never leaves a half-executed file behind. Saved files are
-deterministic: execution counts from 1, no timings, no widget state.
+deterministic: execution counts from 1, no timings, no widget state, output
+streams merged, widget views numbered.
 
 Usage: python tools/execute_notebooks.py FOLDER_OR_NOTEBOOK [...]
 """
@@ -18,6 +19,7 @@ import nbformat
 from nbclient import NotebookClient
 
 TIMEOUT = 300  # seconds per cell
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
 
 def clean(notebook: nbformat.NotebookNode) -> None:
@@ -26,12 +28,19 @@ def clean(notebook: nbformat.NotebookNode) -> None:
     notebook.metadata.pop("toc", None)
     notebook.metadata["kernelspec"] = {"display_name": "Python 3 (ipykernel)", "language": "python",
                                        "name": "python3"}
+    widget_views = 0
     for cell in notebook.cells:
         cell.metadata.pop("execution", None)
         cell.metadata.pop("collapsed", None)
         cell.metadata.pop("scrolled", None)
         if cell.cell_type == "code":
             cell.outputs = merge_streams(cell.outputs)
+            for output in cell.outputs:
+                view = output.get("data", {}).get(WIDGET_VIEW)
+                if view is not None:
+                    # Random ids of widgets whose state is not saved anyway; numbered, they stay put.
+                    widget_views += 1
+                    view["model_id"] = f"unsaved-widget-{widget_views}"
 
 
 def merge_streams(outputs: list) -> list:
