@@ -396,7 +396,9 @@ class TuningDashboard:
         canvas.header_visible = False
         canvas.footer_visible = False
         canvas.resizable = False
-        canvas.toolbar_position = "right"
+        # The axes are fixed on purpose, so pan and zoom are not needed; and the toolbar's icons
+        # come from a CDN in Voila's page, which a classroom offline cannot reach.
+        canvas.toolbar_visible = False
         canvas.add_class("twolink-figure")
         self.plots = DashboardFigure(figure, self.state)
 
