@@ -46,3 +46,12 @@ def test_every_field_is_validated_with_its_name_value_and_range(field, value, al
     message = str(error.value)
     assert f"ArmParams.{field} = {value!r}" in message
     assert allowed in message
+
+
+def test_replace_recomputes_default_inertias_but_keeps_given_ones():
+    heavier = dataclasses.replace(PAPER_ARM, m1=2.0, L2=0.4)
+    assert heavier.I1 == pytest.approx(2.0 * 0.25**2 / 12)
+    assert heavier.I2 == pytest.approx(0.5 * 0.4**2 / 12)
+    given = dataclasses.replace(PAPER_ARM, I1=0.01)
+    assert dataclasses.replace(given, m1=3.0).I1 == 0.01
+    assert all(type(value) is float for value in heavier.coefficients())

@@ -144,3 +144,16 @@ def test_an_edit_to_the_control_law_reaches_the_cached_kernel(tmp_path):
     assert law in text
     pid_source.write_text(text.replace(law, law.rstrip("\n") + " + 0.5\n", 1))
     assert first_torque() == 0.5
+
+
+def test_more_bad_scenarios_are_named():
+    with pytest.raises(ValueError, match="initial_state = 0.0 is not allowed: it must hold four numbers"):
+        Scenario(initial_state=0.0)
+    with pytest.raises(ValueError, match="too many: at most 10,000,000"):
+        Scenario(dt=1e-12)
+    with pytest.raises(ValueError, match="Scenario.dt = '0.01' is not allowed: it must be a real number"):
+        Scenario(dt="0.01")
+
+
+def test_results_compare_by_identity_not_by_arrays(paper_result):
+    assert paper_result == paper_result and paper_result != simulate(paper_scenario())

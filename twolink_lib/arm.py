@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validation import real_number
+
 __all__ = ["ArmParams", "PAPER_ARM", "joint_array"]
 
 
@@ -82,12 +84,17 @@ class ArmParams:
 
     def __post_init__(self) -> None:
         # Frozen dataclass: normalised values and derived defaults go through object.__setattr__.
+        for name in ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g"):
+            object.__setattr__(self, name, real_number(f"ArmParams.{name}", getattr(self, name)))
         for i_name, m_name, l_name in (("I1", "m1", "L1"), ("I2", "m2", "L2")):
-            if getattr(self, i_name) is None:
-                mass, length = (_number(n, getattr(self, n)) for n in (m_name, l_name))
-                object.__setattr__(self, i_name, mass * length**2 / 12)
-        for name in ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g", "I1", "I2"):
-            object.__setattr__(self, name, _number(name, getattr(self, name)))
+            value = getattr(self, i_name)
+            # A default computed earlier comes back through dataclasses.replace: recompute it,
+            # or replace(PAPER_ARM, m1=2.0) would keep the old link's inertia.
+            if value is None or isinstance(value, _SlenderRodInertia):
+                value = _SlenderRodInertia(getattr(self, m_name) * getattr(self, l_name) ** 2 / 12)
+            else:
+                value = real_number(f"ArmParams.{i_name}", value)
+            object.__setattr__(self, i_name, value)
         for name, unit in (("L1", "metres"), ("L2", "metres"), ("m1", "kilograms"), ("m2", "kilograms")):
             _check(name, getattr(self, name), getattr(self, name) > 0, f"a finite number > 0 ({unit})")
         for r_name, l_name in (("r1", "L1"), ("r2", "L2")):
@@ -114,20 +121,15 @@ class ArmParams:
 
         Order: ``(L1, L2, r1, r2, m1, m2, b1, b2, g, I1, I2)``.
         """
-        return (self.L1, self.L2, self.r1, self.r2, self.m1, self.m2,
-                self.b1, self.b2, self.g, self.I1, self.I2)
+        return tuple(float(getattr(self, name)) for name in
+                     ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g", "I1", "I2"))
 
 
-def _number(name: str, value) -> float:
-    """Convert ``value`` to a finite float or raise a ValueError naming the field."""
-    try:
-        if isinstance(value, bool):
-            raise TypeError  # True would silently become 1.0
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"ArmParams.{name} = {value!r} is not allowed: {name} must be a real number.") from None
-    _check(name, value, math.isfinite(number), "a finite number")
-    return number
+class _SlenderRodInertia(float):
+    """An inertia that was defaulted to ``m L**2 / 12``: a float that remembers it."""
+
+    def __repr__(self) -> str:
+        return repr(float(self))
 
 
 def joint_array(values, name: str = "q") -> np.ndarray:

@@ -85,7 +85,7 @@ _PATH_LIMITS = ((-0.3, 0.55), (-0.15, 0.6))   # m: the reference with the arm ar
 _TORQUE_MARGIN = 1.25                          # the torque axis spans +-1.25 x the limit
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DashboardState:
     """What the dashboard shows: a pure function of the widget values and the previous state.
 

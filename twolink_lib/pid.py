@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba.extending import register_jitable
 
+from ._validation import real_number
+
 __all__ = ["PIDOptions", "PID", "pid_update", "ANTI_WINDUP_MODES", "DERIVATIVE_MODES"]
 
 #: ``"none"`` (the paper), ``"clamping"`` (conditional integration: the integral
@@ -32,17 +34,6 @@ ANTI_WINDUP_MODES = ("none", "clamping", "back-calculation")
 #: ``"error"`` (the paper: differentiate r - y) or ``"measurement"``
 #: (differentiate -y only, so a jump in the reference gives no derivative kick).
 DERIVATIVE_MODES = ("error", "measurement")
-
-
-def _setting(name: str, value) -> float:
-    """A real number, or a ValueError naming the setting (never Python's bare TypeError)."""
-    try:
-        if isinstance(value, (str, bytes, bool)):
-            raise TypeError
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} = {value!r} is not allowed: it must be a real number.") from None
-
 
 
 @dataclass(frozen=True)
@@ -80,9 +71,10 @@ class PIDOptions:
     tracking_gain: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "derivative_filter", _setting("PIDOptions.derivative_filter", self.derivative_filter))
+        object.__setattr__(self, "derivative_filter", real_number("PIDOptions.derivative_filter", self.derivative_filter,
+                                       allowed="a time constant >= 0 in seconds (0 means no filter)"))
         if self.tracking_gain is not None:
-            object.__setattr__(self, "tracking_gain", _setting("PIDOptions.tracking_gain", self.tracking_gain))
+            object.__setattr__(self, "tracking_gain", real_number("PIDOptions.tracking_gain", self.tracking_gain, allow_inf=True))
         for name, allowed in (("anti_windup", ANTI_WINDUP_MODES), ("derivative", DERIVATIVE_MODES)):
             if getattr(self, name) not in allowed:
                 choices = ", ".join(repr(a) for a in allowed)
@@ -197,14 +189,21 @@ class PID:
         if not (self.kp.shape == self.ki.shape == self.kd.shape):
             raise ValueError(f"kp, ki and kd must have one value per joint each; got shapes "
                              f"{self.kp.shape}, {self.ki.shape} and {self.kd.shape}.")
-        dt = _setting("dt", dt)
+        dt = real_number("dt", dt, allowed="a finite number > 0 in seconds")
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt = {dt!r} is not allowed: the sample time must be a finite number > 0 in seconds.")
         limit = np.inf if limit is None else limit
-        self.limit = np.broadcast_to(np.asarray(limit, dtype=float), self.kp.shape).copy()
+        try:
+            self.limit = np.broadcast_to(np.asarray(limit, dtype=float), self.kp.shape).copy()
+        except (TypeError, ValueError):
+            self.limit = np.full(self.kp.shape, np.nan)
         if np.isnan(self.limit).any() or (self.limit <= 0).any():
-            raise ValueError(f"limit = {limit!r} is not allowed: it must be > 0 (or None for no limit).")
-        self.dt = float(dt)
+            raise ValueError(f"limit = {limit!r} is not allowed: it must be > 0 (or None for no limit), "
+                             "one number for every joint or a list with one per joint.")
+        if not isinstance(options, PIDOptions):
+            raise TypeError(f"options must be a PIDOptions, not {type(options).__name__}; "
+                            "for example PIDOptions(anti_windup='clamping').")
+        self.dt = dt
         self.options = options
         self._codes = options.codes(self.dt)
         self.reset()
@@ -221,6 +220,8 @@ class PID:
         """Advance one sample and return the output (the clipped torque), shape (n_joints,)."""
         setpoint, measured = (np.asarray(v, dtype=float) for v in (setpoint, measured))
         for name, value in (("setpoint", setpoint), ("measured", measured)):
+            if not np.isfinite(value).all():
+                raise ValueError(f"{name} = {value!r} is not allowed: every entry must be a finite angle.")
             if value.shape != self.kp.shape:
                 raise ValueError(f"{name} must hold one value per joint, shape {self.kp.shape}; "
                                  f"got shape {value.shape}.")

@@ -15,10 +15,14 @@ import numpy as np
 
 from .arm import PAPER_ARM, ArmParams
 from .kinematics import ELBOW_BRANCHES
+from ._validation import real_number
 from .pid import PIDOptions
 from .trajectory import PAPER_PATH, LineDwellCircle
 
 __all__ = ["Scenario", "paper_scenario", "PAPER_GAINS"]
+
+# Ten million samples (0.5 GB of history) is far beyond any lesson; more is a typo in dt.
+_MAX_SAMPLES = 10_000_000
 
 #: The paper's gains, Equation 6: (Kp, Ki, Kd), one value per joint.
 PAPER_GAINS = {"kp": (20.0, 20.0), "ki": (40.0, 40.0), "kd": (2.0, 0.1)}
@@ -87,6 +91,9 @@ class Scenario:
         if not t_final > 0:
             raise ValueError(f"Scenario.t_final = {t_final!r} is not allowed: the duration must be > 0 seconds.")
         steps = t_final / dt
+        if steps > _MAX_SAMPLES:
+            raise ValueError(f"Scenario.t_final / dt = {steps:.3g} samples is too many: at most "
+                             f"{_MAX_SAMPLES:,} are allowed (raise dt or shorten t_final).")
         if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
             raise ValueError(f"Scenario.t_final = {t_final!r} is not allowed: it must be a whole number of "
                              f"samples of dt = {dt!r} s (t_final / dt = {steps:.6g}).")
@@ -97,7 +104,10 @@ class Scenario:
             raise ValueError(f"Scenario.torque_limit = {limit!r} is not allowed: it must be > 0 N m "
                              "(math.inf for no limit).")
         object.__setattr__(self, "torque_limit", limit)
-        state = tuple(_real("initial_state", v) for v in self.initial_state)
+        try:
+            state = tuple(_real("initial_state", v) for v in self.initial_state)
+        except TypeError:  # a single number, not a sequence
+            state = ()
         if len(state) != 4:
             raise ValueError(f"Scenario.initial_state = {self.initial_state!r} is not allowed: it must hold four "
                              "numbers [theta1, theta2, dtheta1, dtheta2].")
@@ -118,13 +128,7 @@ class Scenario:
 
 
 def _real(name: str, value, allow_inf: bool = False) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"Scenario.{name} = {value!r} is not allowed: it must be a real number.") from None
-    if math.isnan(number) or (math.isinf(number) and not allow_inf):
-        raise ValueError(f"Scenario.{name} = {value!r} is not allowed: it must be a finite number.")
-    return number
+    return real_number(f"Scenario.{name}", value, allow_inf=allow_inf)
 
 
 def _pair(name: str, value) -> tuple[float, float]:

@@ -29,7 +29,7 @@ from .pid import PID, pid_update
 from .scenario import Scenario
 from .trajectory import joint_reference
 
-__all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "circle_errors"]
+__all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "circle_errors", "run_metrics"]
 
 ENGINES = ("fast", "reference")
 
@@ -63,7 +63,7 @@ class SimulationError(RuntimeError):
     """The simulated state became non-finite or left any physically sane bound."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SimulationResult:
     """The sampled history of a closed-loop run and its metrics.
 
@@ -182,9 +182,7 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
     t = scenario.times
     q_des = joint_reference(scenario.path, t, scenario.arm, scenario.elbow)
     if engine == "fast":
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ValueError(f"substeps = {substeps!r} is not allowed: it must be a whole number >= 1.")
-        states, tau, failed_at = _run_fast(scenario, q_des, substeps)
+        states, tau, failed_at = _run_fast(scenario, q_des, check_substeps(substeps))
     else:
         states, tau, failed_at = _run_reference(scenario, q_des, method, rtol, atol)
     if failed_at >= 0:
@@ -202,20 +200,40 @@ def _divergence_message(scenario: Scenario, time: float) -> str:
     return f"the simulation diverged at t = {time:.3f} s: {cause}."
 
 
+def run_metrics(scenario: Scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d) -> dict[str, np.ndarray]:
+    """The metrics of :class:`SimulationResult` for one run or a stack of runs.
+
+    Time runs along axis -2 of ``q``, ``q_des`` and ``tau`` (shape (..., n, 2))
+    and along the last axis of ``xe``, ``ye`` (shape (..., n)); every metric
+    comes back with the leading shape (...), a 0-d array for a single run.
+    """
+    errors = circle_errors(t, xe, ye, xe_d, ye_d, scenario.path.circle_start)
+    saturated = np.any(np.abs(tau) >= scenario.torque_limit * (1 - 1e-12), axis=-1)
+    no_circle = np.full(np.shape(xe)[:-1], math.nan)
+    on_circle = errors.shape[-1] > 0
+    return {
+        "circle_rms": np.sqrt(np.mean(errors**2, axis=-1)) if on_circle else no_circle,
+        "circle_max": errors.max(axis=-1) if on_circle else no_circle,
+        "max_joint_error": np.abs(q_des - q).max(axis=(-2, -1)),
+        "max_torque": np.abs(tau).max(axis=(-2, -1)),
+        "saturation": saturated.mean(axis=-1),
+    }
+
+
+def check_substeps(substeps) -> int:
+    """``substeps`` as an int >= 1 (numpy integers too), or a ValueError."""
+    if isinstance(substeps, (bool, np.bool_)) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ValueError(f"substeps = {substeps!r} is not allowed: it must be a whole number >= 1.")
+    return int(substeps)
+
+
 def _result(scenario: Scenario, t, states, q_des, tau) -> SimulationResult:
     q, dq = states[:, :2], states[:, 2:]
     xe, ye = forward_kinematics(q, scenario.arm)
     xe_d, ye_d = scenario.path.position(t)
-    errors = circle_errors(t, xe, ye, xe_d, ye_d, scenario.path.circle_start)
-    limit = scenario.torque_limit
-    saturated = np.any(np.abs(tau) >= limit * (1 - 1e-12), axis=1)
-    return SimulationResult(
-        scenario=scenario, t=t, q=q, dq=dq, q_des=q_des, tau=tau, xe=xe, ye=ye, xe_d=xe_d, ye_d=ye_d,
-        circle_rms=float(np.sqrt(np.mean(errors**2))) if errors.size else math.nan,
-        circle_max=float(errors.max()) if errors.size else math.nan,
-        max_joint_error=float(np.abs(q_des - q).max()),
-        max_torque=float(np.abs(tau).max()),
-        saturation=float(saturated.mean()))
+    metrics = run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)
+    return SimulationResult(scenario=scenario, t=t, q=q, dq=dq, q_des=q_des, tau=tau, xe=xe, ye=ye,
+                            xe_d=xe_d, ye_d=ye_d, **{name: float(value) for name, value in metrics.items()})
 
 
 def _run_reference(scenario: Scenario, q_des, method, rtol, atol):

@@ -28,7 +28,7 @@ from numba import njit, prange
 
 from .kinematics import forward_kinematics
 from .scenario import Scenario
-from .simulate import _closed_loop_rk4, circle_errors
+from .simulate import _closed_loop_rk4, check_substeps, run_metrics
 from .trajectory import joint_reference
 
 __all__ = ["simulate_batch", "BatchMetrics"]
@@ -38,7 +38,7 @@ __all__ = ["simulate_batch", "BatchMetrics"]
 _CHUNK = 256
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BatchMetrics:
     """The metrics of N closed-loop runs of one scenario, one entry per gain set.
 
@@ -119,16 +119,13 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
     if not isinstance(scenario, Scenario):
         raise TypeError(f"simulate_batch() needs a Scenario, not {type(scenario).__name__}; "
                         "start from paper_scenario().")
-    if not (isinstance(substeps, int) and substeps >= 1):
-        raise ValueError(f"substeps = {substeps!r} is not allowed: it must be a whole number >= 1.")
+    substeps = check_substeps(substeps)
     kp, ki, kd = _gain_sets(kp=kp, ki=ki, kd=kd)
 
     t = scenario.times
     q_des = np.ascontiguousarray(joint_reference(scenario.path, t, scenario.arm, scenario.elbow))
     xe_d, ye_d = scenario.path.position(t)
-    anti_windup, on_measurement, filter_coefficient, tracking_gain = scenario.pid.codes(scenario.dt)
-    # Plain types, so that a tracking gain given as an int does not cost a new compile.
-    codes = (int(anti_windup), bool(on_measurement), float(filter_coefficient), float(tracking_gain))
+    codes = scenario.pid.codes(scenario.dt)
     count = kp.shape[0]
     metrics = {name: np.empty(count) for name in ("circle_rms", "circle_max", "max_joint_error",
                                                   "max_torque", "saturation")}
@@ -180,16 +177,7 @@ def _metrics(scenario: Scenario, t, states, q_des, tau, xe_d, ye_d) -> dict[str,
     q = states[..., :2]
     xe, ye = forward_kinematics(q, scenario.arm)
     with np.errstate(invalid="ignore"):   # diverged runs hold NaN; their metrics are replaced
-        errors = circle_errors(t, xe, ye, xe_d, ye_d, scenario.path.circle_start)
-        saturated = np.any(np.abs(tau) >= scenario.torque_limit * (1 - 1e-12), axis=-1)
-        nothing = np.full(len(states), math.nan)
-        return {
-            "circle_rms": np.sqrt(np.mean(errors**2, axis=-1)) if errors.shape[-1] else nothing,
-            "circle_max": errors.max(axis=-1) if errors.shape[-1] else nothing,
-            "max_joint_error": np.abs(q_des - q).max(axis=(1, 2)),
-            "max_torque": np.abs(tau).max(axis=(1, 2)),
-            "saturation": saturated.mean(axis=-1),
-        }
+        return run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)
 
 
 @njit(parallel=True, cache=True)

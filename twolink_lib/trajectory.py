@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._validation import real_number
 from .arm import ArmParams
 from .kinematics import UnreachableTargetError, inverse_kinematics, is_reachable
 
@@ -76,20 +77,18 @@ class LineDwellCircle:
             object.__setattr__(self, name, point)
         for name, allowed in (("radius", "> 0 (metres)"), ("period", "> 0 (seconds per lap)"),
                               ("line_end", "> 0 (seconds)")):
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and value > 0):
+            value = real_number(f"LineDwellCircle.{name}", getattr(self, name), allowed=f"a finite number {allowed}")
+            if not value > 0:
                 raise ValueError(f"LineDwellCircle.{name} = {value!r} is not allowed: it must be a finite number {allowed}.")
             object.__setattr__(self, name, value)
-        circle_start = float(self.circle_start)
-        if not (math.isfinite(circle_start) and circle_start >= self.line_end):
+        circle_start = real_number("LineDwellCircle.circle_start", self.circle_start)
+        if not circle_start >= self.line_end:
             raise ValueError(f"LineDwellCircle.circle_start = {circle_start!r} is not allowed: it must be "
                              f">= line_end = {self.line_end} s (the dwell cannot have negative length).")
         object.__setattr__(self, "circle_start", circle_start)
-        start_angle = float(self.start_angle)
-        if not math.isfinite(start_angle):
-            raise ValueError(f"LineDwellCircle.start_angle = {start_angle!r} is not allowed: it must be a finite "
-                             "angle in radians.")
-        object.__setattr__(self, "start_angle", start_angle)
+        object.__setattr__(self, "start_angle", real_number("LineDwellCircle.start_angle", self.start_angle))
+        if not isinstance(self.clockwise, (bool, np.bool_)):
+            raise ValueError(f"LineDwellCircle.clockwise = {self.clockwise!r} is not allowed: use True or False.")
 
     @property
     def circle_entry(self) -> tuple[float, float]:
