@@ -87,3 +87,10 @@ def test_jacobian_against_finite_differences(any_arm, rng):
             numeric[:, j] = (plus - minus) / (2 * step)
         assert np.allclose(jacobian(q, any_arm), numeric, atol=1e-9)
         assert np.linalg.det(jacobian(q, any_arm)) == pytest.approx(any_arm.L1 * any_arm.L2 * math.sin(q[1]))
+
+
+def test_mismatched_or_non_numeric_targets_are_named(paper_arm):
+    with pytest.raises(ValueError, match=r"same shape .* \(3,\) and \(2,\)"):
+        inverse_kinematics([0.1, 0.2, 0.3], [0.1, 0.2], paper_arm)
+    with pytest.raises(ValueError, match="must be numbers in metres"):
+        inverse_kinematics("a", 0.2, paper_arm)

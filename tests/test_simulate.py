@@ -157,3 +157,23 @@ def test_more_bad_scenarios_are_named():
 
 def test_results_compare_by_identity_not_by_arrays(paper_result):
     assert paper_result == paper_result and paper_result != simulate(paper_scenario())
+
+
+def test_bad_solver_options_and_initial_state():
+    with pytest.raises(ValueError, match="method = 'ode45' is not allowed"):
+        simulate(paper_scenario(), engine="reference", method="ode45")
+    with pytest.raises(ValueError, match="rtol = -1 is not allowed"):
+        simulate(paper_scenario(), engine="reference", rtol=-1)
+    spinning = dataclasses.replace(paper_scenario(), initial_state=(1.0, 0.0, 1e5, 0.0))
+    with pytest.raises(SimulationError, match="initial state .* outside the sane range"):
+        simulate(spinning)
+
+
+def test_cli_leaves_the_callers_backend_alone(tmp_path):
+    import matplotlib
+
+    from twolink_lib.cli import main
+
+    before = matplotlib.get_backend()
+    assert main(["simulate", "--csv", str(tmp_path / "c.csv"), "--plot", str(tmp_path / "c.png")]) == 0
+    assert matplotlib.get_backend() == before

@@ -79,17 +79,13 @@ def _image_formats() -> set[str]:
 
 
 def _save_plot(result: SimulationResult, path: Path) -> None:
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    # A command line has no screen: draw off-screen whatever backend the user configured.
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plotting import PAPER_FIGURE_SIZE, plot_paper_figures
 
-    from .plotting import plot_paper_figures
-
-    figure = plot_paper_figures(result)
+    # A bare Figure renders straight to the file: no backend is chosen or changed.
+    figure = plot_paper_figures(result, Figure(figsize=PAPER_FIGURE_SIZE, layout="constrained"))
     figure.savefig(path, dpi=120)
-    plt.close(figure)
 
 
 def main(argv: list[str] | None = None) -> int:

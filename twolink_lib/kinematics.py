@@ -132,9 +132,15 @@ def inverse_kinematics(x, y, arm: ArmParams, elbow: str = "down"):
     """
     if elbow not in ELBOW_BRANCHES:
         raise ValueError(f"elbow = {elbow!r} is not allowed: use 'down' (theta2 >= 0, the paper's) or 'up'.")
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    x, y = np.broadcast_arrays(x, y)
+    try:
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"target ({x!r}, {y!r}) is not allowed: x and y must be numbers in metres.") from None
+    try:
+        x, y = np.broadcast_arrays(x, y)
+    except ValueError:
+        raise ValueError(f"x and y must have the same shape (or one be a single number); got shapes "
+                         f"{np.shape(x)} and {np.shape(y)}.") from None
     bad = ~(np.isfinite(x) & np.isfinite(y))
     if bad.any():
         i = np.flatnonzero(bad)[0]

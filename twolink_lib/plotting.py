@@ -21,6 +21,12 @@ __all__ = ["plot_joint_angles", "plot_torques", "plot_path", "plot_paper_figures
 DESIRED_STYLE = {"color": "tab:red", "linestyle": ":", "linewidth": 2.0}
 ACTUAL_STYLE = {"color": "tab:blue", "linestyle": "-", "linewidth": 1.5}
 
+#: Joint 2's pair of colours in plots of both joints (joint 1 keeps the paper's red and blue).
+JOINT2_DESIRED_COLOUR, JOINT2_ACTUAL_COLOUR = "tab:orange", "tab:green"
+
+#: Width and height in inches of the three-panel figure.
+PAPER_FIGURE_SIZE = (15, 4.2)
+
 
 def _axes(ax):
     if ax is None:
@@ -43,10 +49,12 @@ def plot_joint_angles(result, ax=None):
     """
     ax = _axes(ax)
     lines = []
-    for j, colour in enumerate((ACTUAL_STYLE["color"], "tab:green")):
-        lines += ax.plot(result.t, result.q_des[:, j], label=fr"$\theta_{j + 1}$ desired", **DESIRED_STYLE)
+    colours = ((DESIRED_STYLE["color"], ACTUAL_STYLE["color"]), (JOINT2_DESIRED_COLOUR, JOINT2_ACTUAL_COLOUR))
+    for j, (desired, actual) in enumerate(colours):
+        lines += ax.plot(result.t, result.q_des[:, j], label=fr"$\theta_{j + 1}$ desired",
+                         **{**DESIRED_STYLE, "color": desired})
         lines += ax.plot(result.t, result.q[:, j], label=fr"$\theta_{j + 1}$ actual",
-                         **{**ACTUAL_STYLE, "color": colour})
+                         **{**ACTUAL_STYLE, "color": actual})
     ax.set(xlabel="time $t$ (s)", ylabel="joint angle (rad)", title="Joint angles")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.3)
@@ -90,8 +98,16 @@ def plot_path(result, ax=None):
     return lines
 
 
-def plot_paper_figures(result):
+def plot_paper_figures(result, figure=None):
     """The paper's Figures 3, 4 and 5 side by side in one figure.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    figure : matplotlib.figure.Figure, optional
+        An empty figure to draw on; by default a new pyplot figure. A bare
+        ``matplotlib.figure.Figure()`` needs no backend, which is how the
+        command line saves its image without touching the user's backend.
 
     Returns
     -------
@@ -106,11 +122,13 @@ def plot_paper_figures(result):
     ['Joint angles', 'Joint torques (held between samples)', 'End-effector path']
     >>> matplotlib.pyplot.close(fig)
     """
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), layout="constrained")
+    if figure is None:
+        figure = plt.figure(figsize=PAPER_FIGURE_SIZE, layout="constrained")
+    axes = figure.subplots(1, 3)
     plot_joint_angles(result, axes[0])
     plot_torques(result, axes[1])
     plot_path(result, axes[2])
-    return fig
+    return figure
 
 
 def arm_points(q, arm: ArmParams):

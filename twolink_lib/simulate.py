@@ -38,27 +38,6 @@ _MAX_SPEED = 1e4   # rad/s
 _MAX_ANGLE = 1e6   # rad
 
 
-def _drop_stale_compiled_kernels() -> None:
-    """Delete cached compiled kernels that are older than the code they were built from.
-
-    numba recompiles a cached kernel only when the file that defines it
-    changes, but the kernels here also compile in the formulas of
-    ``dynamics.py`` and the control law of ``pid.py``. Without this, an edit
-    to either would be silently ignored by the fast engine.
-    """
-    package = Path(__file__).parent
-    newest = max((package / name).stat().st_mtime for name in ("dynamics.py", "pid.py", "simulate.py", "sweep.py"))
-    for index in (package / "__pycache__").glob("*.nbi"):
-        try:
-            if index.stat().st_mtime < newest:
-                index.unlink()
-        except FileNotFoundError:  # another process removed it first
-            pass
-
-
-_drop_stale_compiled_kernels()
-
-
 class SimulationError(RuntimeError):
     """The simulated state became non-finite or left any physically sane bound."""
 
@@ -179,6 +158,11 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
     if not isinstance(scenario, Scenario):
         raise TypeError(f"simulate() needs a Scenario, not {type(scenario).__name__}; "
                         "start from paper_scenario() and change it with dataclasses.replace.")
+    if not _sane(np.asarray(scenario.initial_state)):
+        raise SimulationError(f"the initial state {scenario.initial_state} is outside the sane range: angles "
+                              f"within {_MAX_ANGLE:g} rad and rates within {_MAX_SPEED:g} rad/s.")
+    if engine == "reference":
+        _check_solver_options(method, rtol, atol)
     t = scenario.times
     q_des = joint_reference(scenario.path, t, scenario.arm, scenario.elbow)
     if engine == "fast":
@@ -270,6 +254,18 @@ def _too_fast(t, x, tau, arm):
 _too_fast.terminal = True
 
 
+_SOLVERS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+def _check_solver_options(method, rtol, atol) -> None:
+    if method not in _SOLVERS:
+        raise ValueError(f"method = {method!r} is not allowed: choose one of solve_ivp's "
+                         f"{', '.join(repr(m) for m in _SOLVERS)}.")
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r} is not allowed: tolerances must be finite numbers > 0.")
+
+
 def _sane(x) -> bool:
     return bool(np.isfinite(x).all() and np.abs(x[:2]).max() < _MAX_ANGLE and np.abs(x[2:]).max() < _MAX_SPEED)
 
@@ -314,21 +310,50 @@ def _closed_loop_rk4(q_des, x0, c, kp, ki, kd, dt, limit, substeps,
             break
         u1, u2 = tau[k, 0], tau[k, 1]
         for _ in range(substeps):
-            a1, a2 = acceleration_terms(q1, q2, w1, w2, u1, u2, c)
-            b1, b2 = acceleration_terms(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2,
-                                        w1 + 0.5 * h * a1, w2 + 0.5 * h * a2, u1, u2, c)
-            p1, p2 = w1 + 0.5 * h * a1, w2 + 0.5 * h * a2
-            d1, d2 = acceleration_terms(q1 + 0.5 * h * p1, q2 + 0.5 * h * p2,
-                                        w1 + 0.5 * h * b1, w2 + 0.5 * h * b2, u1, u2, c)
-            r1, r2 = w1 + 0.5 * h * b1, w2 + 0.5 * h * b2
-            s1, s2 = w1 + h * d1, w2 + h * d2
-            e1, e2 = acceleration_terms(q1 + h * r1, q2 + h * r2, s1, s2, u1, u2, c)
-            q1 += h / 6.0 * (w1 + 2.0 * p1 + 2.0 * r1 + s1)
-            q2 += h / 6.0 * (w2 + 2.0 * p2 + 2.0 * r2 + s2)
-            w1 += h / 6.0 * (a1 + 2.0 * b1 + 2.0 * d1 + e1)
-            w2 += h / 6.0 * (a2 + 2.0 * b2 + 2.0 * d2 + e2)
+            # RK4 on (angle, rate): stage s has rate rate_s (the angle's slope) and
+            # acceleration acc_s (the rate's slope); the suffix _1 or _2 is the joint.
+            acc1_1, acc1_2 = acceleration_terms(q1, q2, w1, w2, u1, u2, c)
+            rate2_1, rate2_2 = w1 + 0.5 * h * acc1_1, w2 + 0.5 * h * acc1_2
+            acc2_1, acc2_2 = acceleration_terms(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2,
+                                                rate2_1, rate2_2, u1, u2, c)
+            rate3_1, rate3_2 = w1 + 0.5 * h * acc2_1, w2 + 0.5 * h * acc2_2
+            acc3_1, acc3_2 = acceleration_terms(q1 + 0.5 * h * rate2_1, q2 + 0.5 * h * rate2_2,
+                                                rate3_1, rate3_2, u1, u2, c)
+            rate4_1, rate4_2 = w1 + h * acc3_1, w2 + h * acc3_2
+            acc4_1, acc4_2 = acceleration_terms(q1 + h * rate3_1, q2 + h * rate3_2,
+                                                rate4_1, rate4_2, u1, u2, c)
+            q1 += h / 6.0 * (w1 + 2.0 * rate2_1 + 2.0 * rate3_1 + rate4_1)
+            q2 += h / 6.0 * (w2 + 2.0 * rate2_2 + 2.0 * rate3_2 + rate4_2)
+            w1 += h / 6.0 * (acc1_1 + 2.0 * acc2_1 + 2.0 * acc3_1 + acc4_1)
+            w2 += h / 6.0 * (acc1_2 + 2.0 * acc2_2 + 2.0 * acc3_2 + acc4_2)
         finite = math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)
         if not finite or abs(w1) > _MAX_SPEED or abs(w2) > _MAX_SPEED or abs(q1) > _MAX_ANGLE or abs(q2) > _MAX_ANGLE:
             states[k + 1:, :] = np.nan
             return states, tau, k + 1
     return states, tau, -1
+
+
+def _drop_stale_compiled_kernels() -> None:
+    """Delete cached compiled kernels that are older than the code they were built from.
+
+    Runs once, when this module is imported. numba recompiles a cached kernel
+    only when the file that defines it changes, but the kernels here also
+    compile in the formulas of ``dynamics.py`` and the control law of
+    ``pid.py``; without this, an edit to either would be silently ignored by
+    the fast engine. The cache folder is numba's choice (next to the sources,
+    or a per-user folder when that is read-only); a file that cannot be
+    removed is left alone rather than failing the import.
+    """
+    package = Path(__file__).parent
+    newest = max((package / name).stat().st_mtime for name in ("dynamics.py", "pid.py", "simulate.py", "sweep.py"))
+    cache = getattr(getattr(_closed_loop_rk4, "_cache", None), "_cache_path", None)
+    for folder in {package / "__pycache__", *([Path(cache)] if cache else [])}:
+        for index in folder.glob("*.nbi"):
+            try:
+                if index.stat().st_mtime < newest:
+                    index.unlink()
+            except OSError:  # removed by another process first, or not ours to remove
+                pass
+
+
+_drop_stale_compiled_kernels()
