@@ -339,32 +339,33 @@ def test_control_loop_accepts_solve_ivp_at_its_default_accuracy():
 
 # --- 05 -----------------------------------------------------------------------------------
 
-def test_the_papers_gains_miss_the_spec_and_the_advice_names_kd_then_ki(capsys):
+def test_the_papers_gains_miss_the_spec_and_the_advice_names_ki(capsys):
     result = check_tuning(tuple(PAPER_GAINS[k] for k in ("kp", "ki", "kd")))
-    assert_rejected(result, "pushed there mostly by the D term", capsys)
+    assert_rejected(result, "Raise Ki on joint 1 (now 40; try 80)", capsys)
     flat = " ".join(result.message.split())
     for line in ("circle RMS error: 2.76 mm (spec <= 1.50 mm) too large", "circle max error: 4.70 mm (spec <= 4.00 mm)",
                  "saturated samples: 0.1 % (spec <= 0.0 %) too large", "overshoot at dwell: 2.93 mm (not in the spec)",
-                 "peak torque: 10.00 N m", "Lower Kd on joint 1 (now 2)", "raise Ki on joint 1 (try doubling it)"):
+                 "peak torque: 10.00 N m", "with that one change: circle RMS 1.99 mm, max 3.17 mm"):
         assert line in flat
 
 
 def follow_the_advice(kp, ki, kd, steps=8):
-    """A student who does what each check says, by a fixed step, until it passes."""
+    """A student who sets the gain each check names to the value it suggests, until it passes."""
     gains = {"kp": list(kp), "ki": list(ki), "kd": list(kd)}
     for _ in range(steps):
         result = check_tuning((gains["kp"], gains["ki"], gains["kd"]))
         if result:
             return result, gains
         first = " ".join(result.message.split()).split("what to move:")[1].lower()
-        direction, gain, joint = re.search(r"(raise|lower) (kp|ki|kd) on joint (\d)", first).groups()
-        factor = {"raise": 2.0 if gain == "ki" else 1.5, "lower": 0.75}[direction]
-        gains[gain][int(joint) - 1] *= factor
+        assert "with that one change" in first, result.message
+        gain, joint, new = re.search(r"(?:raise|lower) (kp|ki|kd) on joint (\d) \(now [^;]+; try ([\d.]+)\)",
+                                     first).groups()
+        gains[gain][int(joint) - 1] = float(new)
     return result, gains
 
 
 @pytest.mark.parametrize("start", [((20, 20), (40, 40), (2, 0.1)), ((20, 20), (160, 160), (1, 0.1)),
-                                   ((20, 20), (240, 240), (2, 0.1))])
+                                   ((20, 20), (400, 400), (1.5, 0.1))])
 def test_following_the_advice_reaches_the_spec(start):
     """The advice leads somewhere: from the paper's gains it takes four moves."""
     result, gains = follow_the_advice(*start)
@@ -372,12 +373,14 @@ def test_following_the_advice_reaches_the_spec(start):
 
 
 @pytest.mark.parametrize("gains, hint", [
-    (((20, 20), (240, 240), (2, 0.1)), "joint 2 rings"),
-    (((20, 20), (40, 40), (4, 0.1)), "Lower Kd on joint 1 (now 4)"),
-    (((20, 20), (40, 40), (2, 1.0)), "Lower Kd on joint 2 (now 1)"),
-    (((80, 80), (40, 40), (2, 0.1)), "pushed there mostly by the P term"),
-    (((10, 10), (320, 40), (1, 0.1)), "pushed there mostly by the I term"),
-    (((20, 20), (160, 160), (1, 0.1)), "raise Kp on joint 1 (now 20)"),
+    (((20, 20), (400, 400), (1.5, 0.1)), "joint 2 rings"),
+    (((20, 20), (40, 40), (4, 0.1)), "joint 1 chatters"),
+    (((20, 20), (40, 40), (2, 1.0)), "joint 2 chatters"),
+    (((20, 20), (160, 80), (1.5, 0.6)), "Lower Kd on joint 2 (now 0.6; try 0.3)"),
+    (((80, 80), (40, 40), (2, 0.1)), "Lower Kp on joint 2 (now 80; try 40)"),
+    (((10, 10), (320, 40), (1, 0.1)), "Raise Kd on joint 1"),
+    (((20, 20), (160, 160), (1, 0.1)), "Raise Kp on joint 1 (now 20; try 40)"),
+    (((80, 80), (40, 40), (2, 0.1)), "settling (1 mm): never settles"),
     (((20, 20), (40, 40), (-2, 0.1)), "these gains cannot be used"),
     (lambda: "twenty", "could not read the gains"),
 ])
@@ -388,6 +391,11 @@ def test_tuning_rejects(gains, hint):
 def test_tuning_reports_an_unstable_loop_without_raising():
     unlimited = dataclasses.replace(paper_scenario(), torque_limit=math.inf)
     assert_rejected(check_tuning(((20, 20), (40, 40), (50, 50)), scenario=unlimited), "the loop went unstable")
+
+
+def test_a_dead_end_of_single_moves_says_so_truthfully():
+    """Greedy single moves from Ki = 240 stop one saturated sample short; the check says why, not 'go back'."""
+    assert_rejected(check_tuning(((25, 20), (240, 240), (2, 0.1))), "Move two gains together")
 
 
 def test_tuning_accepts_the_solution_as_a_function_a_tuple_or_a_dict():
@@ -402,7 +410,23 @@ def test_a_looser_spec_accepts_the_papers_gains_and_a_stricter_one_judges_the_dw
     strict = TuningSpec(circle_rms=None, circle_max=None, saturation=None, overshoot=2.5e-3, settling_time=0.2)
     result = check_tuning(paper, spec=strict)
     assert_rejected(result, "shoots 2.93 mm past the dwell point")
-    assert_rejected(result, "the hand creeps towards the dwell point")
+    assert_rejected(result, "Raise Ki on joint 1")
+
+
+@pytest.mark.parametrize("start", [((20, 20), (400, 400), (1.5, 0.1)), ((20, 20), (40, 40), (2, 0.1)),
+                                   ((20, 20), (40, 40), (2, 1.0)), ((80, 80), (40, 40), (2, 0.1))])
+def test_one_move_of_the_advice_brings_the_run_closer_to_the_spec(start):
+    """The advice's one change lowers the spec shortfall, and the RMS it prints is the run's."""
+    from twolink_lib import simulate
+    before = checks.response_metrics(simulate(dataclasses.replace(paper_scenario(), kp=start[0], ki=start[1], kd=start[2])))
+    first = " ".join(check_tuning(start).message.split()).split("what to move:")[1]
+    verb, gain, joint, new = re.search(r"(Raise|Lower) (Kp|Ki|Kd) on joint (\d) \(now [^;]+; try ([\d.]+)\)", first).groups()
+    gains = {"Kp": list(start[0]), "Ki": list(start[1]), "Kd": list(start[2])}
+    gains[gain][int(joint) - 1] = float(new)
+    after_run = dataclasses.replace(paper_scenario(), kp=gains["Kp"], ki=gains["Ki"], kd=gains["Kd"])
+    after = checks.response_metrics(simulate(after_run))
+    assert checks._shortfall(after, checks.TUNING_SPEC) < checks._shortfall(before, checks.TUNING_SPEC)
+    assert f"with that one change: circle RMS {1e3 * after.circle_rms:.2f} mm" in first
 
 
 def test_response_metrics_of_a_run_that_never_settles():
@@ -487,3 +511,87 @@ def test_check_result_is_validated():
         TuningSpec(overshoot=math.nan)
     with pytest.raises(ValueError, match="TuningSpec.settle_band"):
         TuningSpec(settle_band=0.0)
+
+
+# --- review findings: the cause named is the one that explains every wrong answer ---------------
+
+def fk_joints_swapped(q, arm):
+    q = np.asarray(q, dtype=float)
+    t1, t2 = q[..., 1], q[..., 0]
+    return arm.L1 * np.cos(t1) + arm.L2 * np.cos(t1 + t2), arm.L1 * np.sin(t1) + arm.L2 * np.sin(t1 + t2)
+
+
+def kinetic_sin_cross(q, dq, arm):
+    d1, d2 = dq
+    v2 = arm.L1**2 * d1**2 + arm.r2**2 * (d1 + d2) ** 2 + 2 * arm.L1 * arm.r2 * d1 * (d1 + d2) * np.sin(q[1])
+    return 0.5 * (arm.m1 * arm.r1**2 * d1**2 + arm.I1 * d1**2 + arm.m2 * v2 + arm.I2 * (d1 + d2) ** 2)
+
+
+def hold(state, torque, t0, t1, arm):
+    return solve_ivp(state_derivative, (t0, t1), state, args=(torque, arm), rtol=1e-9, atol=1e-9).y[:, -1]
+
+
+def loop_with(step, advance=hold):
+    def control_loop(times, q_des, x0, pid, arm):
+        n = len(times)
+        states, torques = np.zeros((n, 4)), np.zeros((n, 2))
+        states[0] = x0
+        for k in range(n):
+            torques[k] = step(pid, q_des[k], states[k])
+            if k + 1 < n:
+                states[k + 1] = advance(states[k], torques[k], times[k], times[k + 1], arm)
+        return states, torques
+    return control_loop
+
+
+def euler(state, torque, t0, t1, arm):
+    return state + (t1 - t0) * state_derivative(t0, state, torque, arm)
+
+
+def pid_step_right(error, previous_error, integral, kp, ki, kd, dt, limit):
+    integral = integral + error * dt
+    return np.clip(kp * error + ki * integral + kd * (error - previous_error) / dt, -limit, limit), integral
+
+
+@pytest.mark.parametrize("check, wrong, hint", [
+    (check_forward_kinematics, fk_joints_swapped, "the joints are read in swapped order"),
+    (check_kinetic_energy, kinetic_sin_cross, "has cos(q2), not sin(q2)"),
+    (check_potential_energy, lambda q, arm: potential(q, arm) / arm.g, "gravity is missing"),
+    (check_potential_energy, lambda q, arm: potential(q, arm) * 9.81 / arm.g, "g is written as the number 9.81"),
+    (check_state_derivative, lambda t, x, tau, arm: state_derivative(t, x, tau, dataclasses.replace(arm, g=9.81)),
+     "g is written as the number 9.81"),
+    (check_state_derivative, lambda x, t, tau, arm: state_derivative(t, x, tau, arm), "in the order (x, t)"),
+    (check_matlab_acceleration, lambda M, C, G, thdot, torque: np.linalg.solve(M, torque - C @ thdot),
+     "G, the gravity torques, is missing"),
+    (check_matlab_final_state, lambda s: s.sol(s.t[-1]), "dense_output=True"),
+    (check_pid_step, lambda *args: pid_step_right(*args)[::-1], "the two results are in the wrong order"),
+    (check_control_loop, loop_with(lambda pid, ref, x: pid.step(x[:2], ref)), "pid.step's arguments are swapped"),
+    (check_control_loop, loop_with(lambda pid, ref, x: pid.step(ref, x[:2]), euler), "one Euler step"),
+    (check_control_loop, loop_with(lambda pid, ref, x: pid.step(ref, x)), "the library's twolink_lib.pid refused"),
+])
+def test_review_findings_are_recognised(check, wrong, hint, capsys):
+    assert_rejected(check(wrong), hint, capsys)
+
+
+@pytest.mark.parametrize("check, wrong, not_this", [
+    (check_forward_kinematics, fk_joints_swapped, "theta2 is relative to link 1"),
+    (check_kinetic_energy, kinetic_sin_cross, "cross term of link 2's speed is missing"),
+])
+def test_a_mistake_that_matches_only_a_special_pose_is_not_named(check, wrong, not_this):
+    """Before the fix these were named because they coincide with the answer at q = [0, 0] or [pi/2, 0]."""
+    assert not_this not in " ".join(check(wrong).message.split())
+
+
+def test_a_mistake_matching_only_the_first_wrong_input_falls_back_to_the_generic_hint():
+    """An answer that is the 'theta2 absolute' mistake on the first pose only, and noise elsewhere."""
+    first = {}
+
+    def wrong(q, arm):
+        x, y = forward_kinematics(q, arm)
+        if not first:
+            first["q"] = np.array(q)
+        if np.array_equal(np.asarray(q), first["q"]):
+            q = np.asarray(q, dtype=float)
+            return (arm.L1 * np.cos(q[0]) + arm.L2 * np.cos(q[1]), arm.L1 * np.sin(q[0]) + arm.L2 * np.sin(q[1]))
+        return x + 0.01, y
+    assert_rejected(check_forward_kinematics(wrong), "draw the two links")

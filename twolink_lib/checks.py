@@ -197,9 +197,25 @@ def _quietly(func, args):
         return func(*args)
 
 
+def _library_module(error: Exception) -> str:
+    """The name of the library module (not this one) whose code raised ``error``, or ""."""
+    frame = error.__traceback__
+    while frame is not None and frame.tb_next is not None:
+        frame = frame.tb_next
+    if frame is None:
+        return ""
+    module = frame.tb_frame.f_globals.get("__name__", "")
+    package = __name__.rpartition(".")[0]
+    return module if module.startswith(package + ".") and module != __name__ else ""
+
+
 def _exception_cause(error: Exception) -> str:
     """What an exception raised inside a student's function most often means."""
     text = str(error)
+    raised_in = _library_module(error)
+    if raised_in:
+        return (f"the library's {raised_in} refused what your code passed it; its message above says what "
+                "it received and what it allows: print the arguments of that call.")
     if isinstance(error, NameError):
         name = getattr(error, "name", None) or "a name"
         return (f"{name} is not defined here: run the cells above this one first, or it is written the "
@@ -283,20 +299,32 @@ def _matches(resembles, mistake: _Mistake, case: _Case, answer, correct) -> bool
     return resembles(wrong, answer, lambda: _quietly(correct, case.args))
 
 
-def _recognise(func, cases, index, received, mistakes, resembles, correct, explain) -> str:
+def _recognise(func, cases, index, received, mistakes, resembles, correct, explain, same) -> str:
     """The cause of the wrong answer on ``cases[index]``, or "" when none is recognised.
 
-    Of the known mistakes that reproduce this answer, the one that also
-    reproduces the student's answers on the most other inputs is reported.
+    A known mistake is named only if it reproduces this answer and the
+    student's answers on (nearly) every other input where they are wrong: at a
+    special pose such as q = [0, 0] several mistakes give the same numbers, so
+    one matching input proves nothing. Of those left, the one that agrees with
+    the student on the most inputs, right ones included, is reported: of
+    "the elbow branches are swapped" and "the elbow argument is ignored", only
+    the second also gives the student's right answers for elbow="down".
     """
     candidates = [m for m in mistakes if _matches(resembles, m, cases[index], received, correct)]
     answers = None
     if candidates or explain is not None:
         answers = _student_answers(func, cases)
     if candidates:
-        def support(mistake):
-            return sum(_matches(resembles, mistake, c, a, correct) for c, a in zip(cases, answers))
-        return max(candidates, key=support).cause
+        wrong = [i for i, (case, answer) in enumerate(zip(cases, answers))
+                 if case.raises is None and answer is not _NO_ANSWER
+                 and not same(_quietly(correct, case.args), answer)]
+
+        def support(mistake, among):
+            return sum(_matches(resembles, mistake, cases[i], answers[i], correct) for i in among)
+        enough = len(wrong) - len(wrong) // 10  # one miss in ten allowed, for round-off
+        explaining = [m for m in candidates if support(m, wrong) >= enough]
+        if explaining:
+            return max(explaining, key=lambda m: support(m, range(len(cases)))).cause
     if explain is not None:
         return explain(cases, answers) or ""
     return ""
@@ -309,7 +337,7 @@ def _side_by_side(expected, received):
 
 def _check_answers(task: str, func, cases, correct, mistakes=(), *, verified: str, unknown: str,
                    same=_close, resembles=None, explain=None, instead_of_error=None,
-                   compare=_side_by_side) -> CheckResult:
+                   explain_error=None, compare=_side_by_side) -> CheckResult:
     """Run ``func`` on every case, compare with ``correct`` and report the first problem.
 
     Parameters
@@ -341,6 +369,9 @@ def _check_answers(task: str, func, cases, correct, mistakes=(), *, verified: st
     instead_of_error : callable, optional
         ``instead_of_error(received) -> str``: the cause when a case that should
         raise returned a value instead.
+    explain_error : callable, optional
+        ``explain_error(func, case, error) -> str``: the cause of an exception
+        this task's answers often raise, tried before the general one.
     compare : callable
         ``compare(expected, received) -> [(label, text), ...]``: how a wrong
         answer is shown next to the right one.
@@ -360,8 +391,9 @@ def _check_answers(task: str, func, cases, correct, mistakes=(), *, verified: st
                 continue
             expected = f"a {case.raises.__name__}" if case.raises is not None else _show(_quietly(correct, case.args))
             shown = [("expected", expected)] if len(expected) <= 200 else []
+            cause = (explain_error(func, case, error) if explain_error else "") or case.note or _exception_cause(error)
             return _report(task, FAILED, f"{name} raised {type(error).__name__}: {error}",
-                           [("input", case.shown), *shown, ("likely cause", case.note or _exception_cause(error))])
+                           [("input", case.shown), *shown, ("likely cause", cause)])
         if case.raises is not None:
             cause = (instead_of_error(received) if instead_of_error else "") or case.note
             return _report(task, FAILED, f"{name} returned a value where it should raise an error.",
@@ -371,7 +403,7 @@ def _check_answers(task: str, func, cases, correct, mistakes=(), *, verified: st
         if same(expected, received):
             continue
         cause = (_recognise(func, cases, index, received, mistakes,
-                            resembles or (lambda wrong, answer, _: same(wrong, answer)), correct, explain)
+                            resembles or (lambda wrong, answer, _: same(wrong, answer)), correct, explain, same)
                  or _shape_cause(expected, received) or case.note or unknown)
         return _report(task, FAILED, f"{name} gave a wrong answer on input {index + 1} of {len(cases)}.",
                        [("input", case.shown), *compare(expected, received), ("likely cause", cause)])
@@ -381,12 +413,12 @@ def _check_answers(task: str, func, cases, correct, mistakes=(), *, verified: st
 # --- inputs ------------------------------------------------------------------------------
 
 #: An arm unlike the paper's in every parameter, so that swapping L1 and L2,
-#: r and L, or forgetting an inertia changes the answer.
-_TEST_ARM = ArmParams(L1=0.3, L2=0.2, r1=0.12, r2=0.09, m1=0.8, m2=0.4, b1=0.05, b2=0.15, g=9.81,
+#: r and L, forgetting an inertia or writing g = 9.81 instead of arm.g changes the answer.
+_TEST_ARM = ArmParams(L1=0.3, L2=0.2, r1=0.12, r2=0.09, m1=0.8, m2=0.4, b1=0.05, b2=0.15, g=3.7,
                       I1=0.007, I2=0.002)
 _ARMS = ((PAPER_ARM, "PAPER_ARM"),
          (_TEST_ARM, "ArmParams(L1=0.3, L2=0.2, r1=0.12, r2=0.09, m1=0.8, m2=0.4, b1=0.05, b2=0.15, "
-                     "I1=0.007, I2=0.002)"))
+                     "g=3.7, I1=0.007, I2=0.002)"))
 _BOTH_ARMS = "the paper's arm and a test arm that differs from it in every parameter"
 
 
@@ -400,8 +432,12 @@ def _random(seed: int, low: float, high: float, shape) -> np.ndarray:
 
 
 def _angle_sets(seed: int, count: int) -> np.ndarray:
-    """Joint angles: a few familiar poses, then random ones in [-pi, pi)."""
-    special = np.array([[0.0, 0.0], [np.pi / 2, 0.0], [np.pi / 6, np.pi / 3], [-2.5, 1.2]])
+    """Joint angles: a generic pose, a few familiar ones, then random ones in [-pi, pi).
+
+    The generic pose comes first because the first failing input names the
+    mistake, and at q = [0, 0] or [pi/2, 0] several mistakes give the same answer.
+    """
+    special = np.array([[0.7, -1.1], [0.0, 0.0], [np.pi / 2, 0.0], [np.pi / 6, np.pi / 3], [-2.5, 1.2]])
     return np.vstack([special, _random(seed, -np.pi, np.pi, (count - len(special), 2))])
 
 
@@ -417,17 +453,21 @@ def _degrees_mistakes(correct, *, in_args, why: str):
     return [_Mistake(why, converted(np.radians)), _Mistake(why, converted(np.degrees))]
 
 
+_HARD_CODED_G = ("g is written as the number 9.81: use arm.g, so that the same code works for an arm with "
+                 "another gravity (the test arm has g = 3.7 m/s^2).")
+
 _DEGREES = ("the angles were treated as degrees: they are in radians already, so use np.cos(theta) "
             "directly, without np.radians, np.deg2rad or * np.pi / 180.")
 
 
 # --- 01: energies and the mass matrix -----------------------------------------------------
 
-def _energy_terms(q, dq, arm: ArmParams, *, inertia=True, relative=True, com=None, coupling=True):
+def _energy_terms(q, dq, arm: ArmParams, *, inertia=True, relative=True, com=None, coupling=True, trig=None):
     """Kinetic energy built term by term, with switches for the usual slips.
 
     ``relative=False`` treats theta2 as link 2's absolute angle; ``com``
-    replaces (r1, r2); ``coupling=False`` drops the cos(theta2) cross term.
+    replaces (r1, r2); ``coupling=False`` drops the cos(theta2) cross term;
+    ``trig`` replaces the cosine of that cross term.
     """
     q1, q2 = q
     w1, w2 = dq
@@ -438,8 +478,9 @@ def _energy_terms(q, dq, arm: ArmParams, *, inertia=True, relative=True, com=Non
     vx = -arm.L1 * np.sin(q1) * w1 - r2 * np.sin(angle2) * w_link2
     vy = arm.L1 * np.cos(q1) * w1 + r2 * np.cos(angle2) * w_link2
     speed2 = vx**2 + vy**2
-    if not coupling:
-        speed2 = (arm.L1 * w1) ** 2 + (r2 * w_link2) ** 2
+    if not coupling or trig is not None:
+        cross = 0.0 if trig is None else 2 * arm.L1 * r2 * trig(q2) * w1 * w_link2
+        speed2 = (arm.L1 * w1) ** 2 + (r2 * w_link2) ** 2 + cross
     rotation = 0.5 * (arm.I1 * w1**2 + arm.I2 * w_link2**2) if inertia else 0.0
     return 0.5 * arm.m1 * (r1 * w1) ** 2 + 0.5 * arm.m2 * speed2 + rotation
 
@@ -496,7 +537,8 @@ def check_potential_energy(func) -> CheckResult:
     ``V = g (m1 r1 sin(q1) + m2 (L1 sin(q1) + r2 sin(q1 + q2)))``. Compared
     on 24 poses of two arms; recognises degrees, the centres of mass put at the
     link ends, a missing elbow height, theta2 taken as absolute, heights
-    measured along x, the sign of gravity, a forgotten link and a constant offset.
+    measured along x, the sign of gravity, gravity left out or written as 9.81,
+    a forgotten link and a constant offset.
 
     Parameters
     ----------
@@ -515,10 +557,10 @@ def check_potential_energy(func) -> CheckResult:
       it in every parameter: every value matches V = g (m1 r1 sin q1 + m2 (L1 sin q1 + r2 sin(q1 + q2)))
       to 1e-6 (relative), zero at the base height.
     >>> check_potential_energy(lambda q, arm: -energy([q[0], q[1], 0, 0], arm)).score
-    potential_energy: not yet right. <lambda> gave a wrong answer on input 2 of 24.
-      input:        q = [1.5708, 0] rad, arm = PAPER_ARM
-      expected:     2.4525
-      received:     -2.4525
+    potential_energy: not yet right. <lambda> gave a wrong answer on input 1 of 24.
+      input:        q = [0.7, -1.1] rad, arm = PAPER_ARM
+      expected:     0.946196
+      received:     -0.946196
       likely cause: the sign is flipped: lifting a mass raises its potential energy, V = + m g y with y
                     up (gravity pulls along -y).
     0.0
@@ -536,6 +578,9 @@ def check_potential_energy(func) -> CheckResult:
                  "height uses sin(q1 + q2), not sin(q2).", lambda q, arm: _heights(q, arm, relative=False)),
         _Mistake("the heights were measured along x: with theta from the +x axis, a point's height is "
                  "y = r sin(theta), not r cos(theta).", lambda q, arm: _heights(q, arm, trig=np.cos)),
+        _Mistake("gravity is missing: V = g (m1 yc1 + m2 yc2) is a weight (m g, in N) times a height; "
+                 "without arm.g it is only m y, in kg m.", lambda q, arm: _potential(q, arm) / arm.g),
+        _Mistake(_HARD_CODED_G, lambda q, arm: _potential(q, arm) * 9.81 / arm.g),
         _Mistake("link 1 is missing: both links have mass, V = g (m1 yc1 + m2 yc2).",
                  lambda q, arm: _potential(q, arm) - arm.g * arm.m1 * arm.r1 * np.sin(q[0])),
         _Mistake("link 2 is missing: both links have mass, V = g (m1 yc1 + m2 yc2).",
@@ -557,7 +602,7 @@ def check_kinetic_energy(func) -> CheckResult:
     equal to ``dq . M(q) dq / 2``. Compared on 24 states of two arms;
     recognises degrees, a missing factor 1/2, missing link inertias, theta2
     taken as absolute (in the velocity or only in the rotation), the centres of
-    mass at the link ends and a lost cross term.
+    mass at the link ends, a lost cross term and sin(q2) for its cos(q2).
 
     Parameters
     ----------
@@ -590,6 +635,9 @@ def check_kinetic_energy(func) -> CheckResult:
                  lambda q, dq, arm: _kinetic(q, dq, arm) - 0.5 * arm.I2 * ((dq[0] + dq[1]) ** 2 - dq[1] ** 2)),
         _Mistake("the centres of mass were put at the link ends: use r1 and r2, not L1 and L2.",
                  lambda q, dq, arm: _energy_terms(q, dq, arm, com=(arm.L1, arm.L2))),
+        _Mistake("the cross term of link 2's speed has cos(q2), not sin(q2): it is the dot product of the two "
+                 "links' directions, cos(q1) cos(q1 + q2) + sin(q1) sin(q1 + q2) = cos(q2).",
+                 lambda q, dq, arm: _energy_terms(q, dq, arm, trig=np.sin)),
         _Mistake("the cross term of link 2's speed is missing: |v_c2|^2 = L1^2 dq1^2 + r2^2 (dq1 + dq2)^2 "
                  "+ 2 L1 r2 cos(q2) dq1 (dq1 + dq2); the cosine couples the two joints.",
                  lambda q, dq, arm: _energy_terms(q, dq, arm, coupling=False)),
@@ -695,7 +743,7 @@ def check_forward_kinematics(func) -> CheckResult:
     ``x = L1 cos q1 + L2 cos(q1 + q2)``, ``y = L1 sin q1 + L2 sin(q1 + q2)``,
     for one pose (``q`` of shape (2,)) and for many at once (``q`` of shape
     (n, 2), giving ``x`` and ``y`` of shape (n,)). Recognises degrees, theta2
-    taken as absolute, x and y swapped, L1 and L2 swapped, indexing that loses
+    taken as absolute, the joints read in swapped order, x and y swapped, L1 and L2 swapped, indexing that loses
     the many-poses dimension, and one stacked array returned instead of (x, y).
 
     Parameters
@@ -726,6 +774,8 @@ def check_forward_kinematics(func) -> CheckResult:
         *_degrees_mistakes(forward_kinematics, in_args=(0,), why=_DEGREES),
         _Mistake("theta2 is relative to link 1: link 2 points at q1 + q2, so use cos(q1 + q2) and sin(q1 + q2).",
                  lambda q, arm: _fk_variant(q, arm, relative=False)),
+        _Mistake("the joints are read in swapped order: q[..., 0] is theta1 (the shoulder) and q[..., 1] is "
+                 "theta2 (the elbow).", lambda q, arm: forward_kinematics(np.asarray(q, dtype=float)[..., ::-1], arm)),
         _Mistake("x and y are swapped: x uses cosines and y sines (theta from the +x axis), and return x first.",
                  lambda q, arm: forward_kinematics(q, arm)[::-1]),
         _Mistake("L1 and L2 are swapped: L1 multiplies the terms in q1 alone, L2 those in q1 + q2.",
@@ -754,6 +804,14 @@ def _same_angles(expected, received) -> bool:
     if not (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)) or a.shape != b.shape:
         return False
     return bool(np.all(np.abs(_wrapped(b - a)) < 1e-7))
+
+
+def _same_angles_in_degrees(wrong, received, _expected) -> bool:
+    """Equal angles up to whole turns, in radians or, for answers in degrees, up to 360 degrees."""
+    if _same_angles(wrong, received):
+        return True
+    a, b = _numeric(wrong), _numeric(received)
+    return isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and _same_angles(np.radians(a), np.radians(b))
 
 
 def _ik_theta1(x, y, theta2, arm, sign_in_theta1=1.0, plus=False, use_atan=False):
@@ -863,6 +921,7 @@ def check_inverse_kinematics(func) -> CheckResult:
     ]
     return _check_answers(
         "inverse_kinematics", func, cases, inverse_kinematics, mistakes, same=_same_angles,
+        resembles=_same_angles_in_degrees,
         verified=f"Checked 40 reachable targets (both elbows, all four quadrants, the boundary of the workspace) "
                  f"on {_BOTH_ARMS}, to 1e-7 rad up to whole turns, and 4 targets out of reach, each of which "
                  "raised ValueError.",
@@ -887,6 +946,19 @@ def _derivative_with(**switches):
     return lambda t, x, tau, arm: np.concatenate([np.asarray(x, dtype=float)[2:], _accelerations(x, tau, arm, **switches)])
 
 
+def _state_arguments_swapped(func, case, error) -> str:
+    """Say so when ``func`` works with its state and time exchanged, ``func(x, t, tau, arm)``."""
+    t, x, *rest = case.args
+    try:
+        swapped = _quietly(func, (x, t, *rest))
+    except Exception:
+        return ""
+    if _close(state_derivative(*case.args), swapped):
+        return ("the arguments are in the order (x, t): solve_ivp calls fun(t, x, *args), time first "
+                "(odeint and MATLAB's ode45 differ), so define it as def state_derivative(t, x, tau, arm).")
+    return ""
+
+
 def check_state_derivative(func) -> CheckResult:
     """Check ``func(t, x, tau, arm) -> dx/dt``, the right-hand side for ``solve_ivp``.
 
@@ -895,7 +967,8 @@ def check_state_derivative(func) -> CheckResult:
     gravity, damping, Coriolis or torque terms, a flipped gravity or damping
     sign, damping counted twice (the paper's C already holds b), ``M`` in place
     of ``M^-1``, the two halves swapped or the angles in place of the rates,
-    and only the accelerations returned.
+    only the accelerations returned, g written as 9.81, and the arguments
+    in the order ``(x, t)``.
 
     Parameters
     ----------
@@ -929,6 +1002,7 @@ def check_state_derivative(func) -> CheckResult:
                  _derivative_with(gravity=0.0)),
         _Mistake("gravity has the wrong sign: g(q) = dV/dq is subtracted, M ddq = tau - C dq - g - B dq.",
                  _derivative_with(gravity=-1.0)),
+        _Mistake(_HARD_CODED_G, lambda t, x, tau, arm: _derivative_with(gravity=9.81 / arm.g)(t, x, tau, arm)),
         _Mistake("damping is missing: friction opposes motion, so subtract B dq = [b1 dq1, b2 dq2].",
                  _derivative_with(damping=0.0)),
         _Mistake("damping has the wrong sign: friction opposes motion, so B dq is subtracted.",
@@ -954,7 +1028,8 @@ def check_state_derivative(func) -> CheckResult:
         verified=f"Checked dx/dt on 24 states, torques and times of {_BOTH_ARMS}: shape (4,), the rates first, "
                  "then ddq = M^-1 (tau - C dq - g - B dq) to 1e-6 (relative).",
         unknown="compute each term alone (M, C @ dq, g, B @ dq) with the library's functions and compare: "
-                "mass_matrix, coriolis_matrix, gravity_vector, damping_matrix.")
+                "mass_matrix, coriolis_matrix, gravity_vector, damping_matrix.",
+        explain_error=_state_arguments_swapped)
 
 
 # --- 04: the PID step and the control loop ---------------------------------------------------
@@ -1002,7 +1077,8 @@ def check_pid_step(func) -> CheckResult:
     ``torque = clip(u, -limit, limit)``, returning the torque and the new
     integral ``E``. Recognises no clipping or clipping on one side only, the
     integral updated after use or without ``dt``, the derivative not divided by
-    ``dt`` or of the wrong sign, Ki and Kd swapped and the old integral returned.
+    ``dt`` or of the wrong sign, Ki and Kd swapped, the old integral returned
+    and the two results returned in the wrong order.
 
     Parameters
     ----------
@@ -1060,6 +1136,8 @@ def check_pid_step(func) -> CheckResult:
         _Mistake("Ki and Kd are swapped: Ki multiplies the integral, Kd the derivative.", _pid_variant(swap=True)),
         _Mistake("the old integral was returned: return the updated one, so that the next sample continues from it.",
                  _pid_variant(old_integral=True)),
+        _Mistake("the two results are in the wrong order: return the torque first, then the new integral, "
+                 "`return torque, integral`.", lambda *args: _pid_reference(*args)[::-1]),
     ]
     return _check_answers(
         "pid_step", func, cases, _pid_reference, mistakes,
@@ -1093,17 +1171,24 @@ def _hold(state, torque, dt, arm, substeps=8):
     return x
 
 
-def _loop_variant(times, q_des, x0, pid, arm, *, first=0, reference_lag=0, torque_lag=0, last_torque=True):
+def _euler(state, torque, dt, arm):
+    """One explicit Euler step, the state ``dt`` later, as a hand-written loop might take it."""
+    return np.asarray(state, dtype=float) + dt * state_derivative(0.0, state, torque, arm)
+
+
+def _loop_variant(times, q_des, x0, pid, arm, *, first=0, reference_lag=0, torque_lag=0, last_torque=True,
+                  swapped=False, advance=_hold):
     """The zero-order-hold loop, with switches for the usual slips."""
     n = len(times)
     states, torques = np.zeros((n, 4)), np.zeros((n, 2))
     states[0] = x0
     for k in range(first, n if last_torque else n - 1):
-        torques[k] = pid.step(q_des[max(k - reference_lag, 0)], states[k, :2])
+        setpoint, measured = q_des[max(k - reference_lag, 0)], states[k, :2]
+        torques[k] = pid.step(measured, setpoint) if swapped else pid.step(setpoint, measured)
         if k == n - 1:
             break
         held = torques[k - torque_lag] if k >= torque_lag else np.zeros(2)
-        states[k + 1] = _hold(states[k], held, times[k + 1] - times[k], arm)
+        states[k + 1] = advance(states[k], held, times[k + 1] - times[k], arm)
     return states, torques
 
 
@@ -1144,8 +1229,9 @@ def check_control_loop(func) -> CheckResult:
     with a fresh :class:`~twolink_lib.PID` and compares angles, rates and
     torques to 0.02; the tolerance allows ``solve_ivp``'s default accuracy.
     Recognises a loop started at 1, the reference read one sample late (the
-    paper's script does this), the torque applied one sample late and the last
-    sample's torque left out.
+    paper's script does this), the torque applied one sample late, the last
+    sample's torque left out, ``pid.step``'s arguments swapped and an Euler
+    step in place of integrating over the sample.
 
     Parameters
     ----------
@@ -1193,6 +1279,12 @@ def check_control_loop(func) -> CheckResult:
                  "[t_k, t_k+1].", _with_fresh_pid(_loop_variant, torque_lag=1)),
         _Mistake("the last sample's torque is missing: compute torques[k] for every k up to n - 1 and only "
                  "skip the integration after the last one.", _with_fresh_pid(_loop_variant, last_torque=False)),
+        _Mistake("pid.step's arguments are swapped, so every torque has the wrong sign: the reference comes "
+                 "first, pid.step(q_des[k], states[k, :2]), as error = setpoint - measured.",
+                 _with_fresh_pid(_loop_variant, swapped=True)),
+        _Mistake("the state was advanced with one Euler step, x + dt f(x): over dt = 0.01 s that is not accurate "
+                 "enough; integrate the held torque over [t_k, t_k+1] with hold_torque (solve_ivp) instead.",
+                 _with_fresh_pid(_loop_variant, advance=_euler)),
     ]
     def first_difference(expected, received):
         """The first sample that differs, rather than two 41-row histories."""
@@ -1359,10 +1451,11 @@ def _spec_table(metrics: ResponseMetrics, spec: TuningSpec, limit: float):
     def row(label, name, scale, unit, digits):
         value, bound = getattr(metrics, name), getattr(spec, name)
         ok = not spec.misses(name, value)
-        shown = "never" if math.isinf(value) else f"{scale * value:.{digits}f}"
         bound_text = "(not in the spec)" if bound is None else f"(spec <= {scale * bound:.{digits}f} {unit})"
         verdict = "" if bound is None else "ok" if ok else "too large"
-        return label, ok, f"{shown:>7} {unit:<3}  {bound_text:<19} {verdict}".rstrip()
+        # Only the settling time can be infinite: the hand never stays within the band.
+        shown = "never settles" if math.isinf(value) else f"{scale * value:>7.{digits}f} {unit:<3}"
+        return label, ok, f"{shown:<12} {bound_text:<19} {verdict}".rstrip()
     return [row("circle RMS error", "circle_rms", 1e3, "mm", 2),
             row("circle max error", "circle_max", 1e3, "mm", 2),
             row("saturated samples", "saturation", 100.0, "%", 1),
@@ -1403,59 +1496,135 @@ def _gain_text(name, values):
     return f"{name} = ({values[0]:g}, {values[1]:g})"
 
 
-def _tuning_advice(result: SimulationResult, metrics: ResponseMetrics, spec: TuningSpec) -> list[str]:
-    """Which gain to move and why, most urgent first, from what the run did."""
+def _shortfall(metrics: ResponseMetrics | None, spec: TuningSpec) -> float:
+    """How far a run is from ``spec``: 0 when it meets every bound, ``inf`` when it diverged.
+
+    Each missed distance or time bound adds the log of value over bound, so
+    halving an error counts the same whatever its size; time at the torque
+    limit adds 0.1 plus log(1 + saturated percentage), so one saturated
+    sample weighs about as much as a circle error 20 % over its bound.
+    """
+    if metrics is None:
+        return math.inf
+    total = 0.0
+    for name in ("circle_rms", "circle_max", "overshoot", "settling_time"):
+        value, bound = getattr(metrics, name), getattr(spec, name)
+        if spec.misses(name, value):
+            total += 10.0 if bound == 0 or math.isinf(value) else math.log(value / bound)
+    if spec.misses("saturation", metrics.saturation):
+        total += 0.1 + math.log1p(100.0 * metrics.saturation)
+    return total
+
+
+def _trial(scenario: Scenario, spec: TuningSpec, term: str, joint: int, factor: float):
+    """Run ``scenario`` with one gain scaled: ``(new scenario, metrics or None if it diverged)``."""
+    gains = list(getattr(scenario, term))
+    gains[joint] *= factor
+    changed = dataclasses.replace(scenario, **{term: tuple(gains)})
+    try:
+        return changed, response_metrics(simulate(changed), spec.settle_band)
+    except SimulationError:
+        return changed, None
+
+
+#: The moves :func:`check_tuning` tries, one gain at a time: halve or double it, or, near the
+#: spec where a big step overshoots the goal, move it by a fifth.
+_MOVES = tuple((term, joint, factor) for term in ("kp", "ki", "kd") for joint in (0, 1)
+               for factor in (0.5, 0.8, 1.25, 2.0))
+_TERM_NAMES = {"kp": "Kp", "ki": "Ki", "kd": "Kd"}
+
+
+def _chatter(result: SimulationResult, joint: int) -> int:
+    """Samples where the joint's torque is at its limit with the opposite sign from the sample before."""
+    tau = result.tau[:, joint]
+    at_limit = np.abs(tau) >= result.scenario.torque_limit * (1 - 1e-12)
+    flips = np.sign(tau[1:]) * np.sign(tau[:-1]) < 0
+    return int(np.count_nonzero(at_limit[1:] & flips))
+
+
+def _why(result: SimulationResult, metrics: ResponseMetrics, term: str, j: int, factor: float) -> str:
+    """Why moving gain ``term`` of joint ``j`` by ``factor`` helps, from what the run did."""
     s = result.scenario
     d = _joint_diagnosis(result)
-    laps = (s.t_final - s.path.circle_start) / s.path.period
-    ringing = d["reversals"] > 12 * max(laps, 0.25)
-    advice = []
-    if spec.misses("saturation", metrics.saturation):
-        j = int(np.argmax(d["saturated"]))
-        term = int(np.argmax(d["pushing"][j]))
-        share = f"joint {j + 1} is at its torque limit in {100 * d['saturated'][j]:.1f} % of the samples"
-        if term == 2:
-            advice.append(f"{share}, pushed there mostly by the D term: it multiplies every change of error by "
-                          f"Kd/dt = {s.kd[j] / s.dt:g}, and the error jumps where the arm leaves its stretched start "
-                          f"pose. Lower Kd on joint {j + 1} (now {s.kd[j]:g}).")
-        elif term == 1:
-            advice.append(f"{share}, pushed there mostly by the I term: the integral winds up while the torque is "
-                          f"clipped (this PID has no anti-windup). Lower Ki on joint {j + 1} (now {s.ki[j]:g}).")
-        else:
-            advice.append(f"{share}, pushed there mostly by the P term: the gain asks for more torque than the "
-                          f"motor has for errors this large. Lower Kp on joint {j + 1} (now {s.kp[j]:g}).")
-    if advice and metrics.saturation > 0.05:
-        return advice  # a run that lives at the torque limit says nothing yet about the other gains
-    too_far = spec.misses("circle_rms", metrics.circle_rms) or spec.misses("circle_max", metrics.circle_max)
-    slow = spec.misses("settling_time", metrics.settling_time)
-    if (too_far or slow) and ringing.any():
-        j = int(np.argmax(np.where(ringing, d["rms"], -1.0)))
-        advice.append(f"joint {j + 1} rings: its error changes sign {d['reversals'][j]} times on the circle, so its "
-                      f"loop has too little damping for its gains: raise Kd on joint {j + 1} (now {s.kd[j]:g}), or "
-                      f"lower the gain you raised last (Kp = {s.kp[j]:g}, Ki = {s.ki[j]:g}).")
-    elif spec.misses("circle_rms", metrics.circle_rms):
-        j = int(np.argmax(d["rms"]))
-        advice.append(f"on the circle the hand lags its reference; joint {j + 1} causes most of the error "
-                      f"({1e3 * d['rms'][j]:.2f} mm RMS, joint {2 - j}: {1e3 * d['rms'][1 - j]:.2f} mm). The circle "
-                      f"keeps changing the torque gravity needs, and with Ki = {s.ki[j]:g} the integral builds it "
-                      f"up too slowly, so a proportional error has to supply it: raise Ki on joint {j + 1} "
-                      f"(try doubling it).")
-    elif spec.misses("circle_max", metrics.circle_max):
-        j = int(np.argmax(d["at_worst"]))
-        when = (", just after the circle starts from rest at full speed"
-                if d["worst_time"] - s.path.circle_start < 0.5 else "")
-        advice.append(f"the largest miss, {1e3 * metrics.circle_max:.2f} mm, comes at t = {d['worst_time']:.2f} s"
-                      f"{when}; joint {j + 1} causes most of it ({1e3 * d['at_worst'][j]:.2f} mm). A stiffer joint "
-                      f"follows a sudden change sooner: raise Kp on joint {j + 1} (now {s.kp[j]:g}).")
-    elif slow:
-        advice.append("the hand creeps towards the dwell point: raise Ki so that the integral removes the "
-                      "remaining error sooner.")
-    if spec.misses("overshoot", metrics.overshoot):
-        advice.append(f"the hand shoots {1e3 * metrics.overshoot:.2f} mm past the dwell point: the error "
-                      f"integrated along the line keeps pushing after the reference stops. Removing that lag "
-                      f"(a stronger Ki) also removes the push; more damping on joint 1 (Kd, now {s.kd[0]:g}) "
-                      f"brakes it.")
-    return advice
+    saturated = int(round(d["saturated"][j] * s.n_samples))
+    if term == "kd" and factor < 1:
+        inverse = np.linalg.inv(mass_matrix(result.q, s.arm))               # (n, 2, 2)
+        bound = float((1.0 / inverse[:, j, j]).min() / s.dt)
+        if saturated > 3 or _chatter(result, j) > 1:
+            return (f"joint {j + 1} chatters: its torque is at the limit in {saturated} samples, flipping sign "
+                    f"{_chatter(result, j)} times. The D term differentiates samples, and Kd = {s.kd[j]:g} is "
+                    f"{'above' if s.kd[j] > bound else 'close to'} what this joint tolerates, its effective inertia "
+                    f"over dt, {bound:.2f} N m s/rad at its lightest: one sample's kick changes the speed so much "
+                    "that the next difference kicks back harder.")
+        return (f"joint {j + 1} hits its torque limit in {saturated} sample(s) at the start: the D term multiplies "
+                f"the change of error by Kd/dt = {s.kd[j] / s.dt:g}, and the error jumps where the arm leaves its "
+                "stretched start pose.")
+    if term == "ki" and factor < 1:
+        return (f"the I term of joint {j + 1} is too strong: with Ki = {s.ki[j]:g} the integral keeps pushing long "
+                f"after the error changes sign, so the joint overshoots and swings (its error changes sign "
+                f"{d['reversals'][j]} times on the circle) and winds up while the torque is clipped "
+                f"({100 * d['saturated'][j]:.1f} % of the samples at the limit; this PID has no anti-windup).")
+    if term == "kp" and factor < 1:
+        return (f"Kp = {s.kp[j]:g} on joint {j + 1} asks for more torque than the motor has for errors this large "
+                f"({100 * d['saturated'][j]:.1f} % of the samples at the limit), or stiffens the loop past what its "
+                "damping holds.")
+    if term == "kd":
+        return (f"joint {j + 1} rings: its error changes sign {d['reversals'][j]} times on the circle, so its loop "
+                f"has too little damping for its gains (Kp = {s.kp[j]:g}, Ki = {s.ki[j]:g}, Kd = {s.kd[j]:g}).")
+    if term == "ki":
+        return (f"on the circle the hand lags its reference; joint {j + 1} causes {1e3 * d['rms'][j]:.2f} mm RMS of "
+                f"the error (joint {2 - j}: {1e3 * d['rms'][1 - j]:.2f} mm). The circle keeps changing the torque "
+                f"gravity needs, and with Ki = {s.ki[j]:g} the integral builds it up too slowly, so a proportional "
+                "error has to supply it.")
+    return (f"the largest miss, {1e3 * metrics.circle_max:.2f} mm, comes at t = {d['worst_time']:.2f} s; joint {j + 1} "
+            f"causes {1e3 * d['at_worst'][j]:.2f} mm of it. A stiffer joint follows a sudden change sooner.")
+
+
+def _metrics_text(metrics: ResponseMetrics | None) -> str:
+    if metrics is None:
+        return "the loop diverges"
+    return (f"circle RMS {1e3 * metrics.circle_rms:.2f} mm, max {1e3 * metrics.circle_max:.2f} mm, "
+            f"{100 * metrics.saturation:.1f} % saturated")
+
+
+def _tuning_advice(scenario: Scenario, result: SimulationResult | None, metrics: ResponseMetrics | None,
+                   spec: TuningSpec) -> list[str]:
+    """Which gain to move and why: the one move of a single gain that brings the run closest to ``spec``.
+
+    Every gain is tried halved, doubled and moved by a fifth (two dozen fast runs), so the advice
+    weighs all the gains against each other, and against divergence, rather
+    than blaming the term that looks largest.
+    """
+    before = _shortfall(metrics, spec)
+    trials = [(_shortfall(m, spec), move, changed, m)
+              for move in _MOVES for changed, m in [_trial(scenario, spec, *move)]]
+    score, (term, j, factor), changed, after = min(trials, key=lambda trial: trial[0])
+    if metrics is None and math.isinf(score):
+        return ["the loop went unstable, which a sampled PID does when its gains are too high for dt, and no "
+                "single gain halved fixes it: go back to gains that ran and raise one at a time, by less; large "
+                "Kd and Ki are the usual culprits."]
+    if not score < before:
+        return ["no single gain, halved, doubled or moved by a fifth, brings this run closer to the spec: each "
+                "such move makes another bound worse by more than it helps. Move two gains together (for example "
+                "less Kd on the joint at its limit with more Kp or Ki on it), or accept that this spec is at the "
+                "edge of what these gains can do."]
+    name = _TERM_NAMES[term]
+    verb = "Lower" if factor < 1 else "Raise"
+    move = (f"{verb} {name} on joint {j + 1} (now {getattr(scenario, term)[j]:g}; try "
+            f"{getattr(changed, term)[j]:g}).")
+    on_circle = metrics is not None and (spec.misses("circle_rms", metrics.circle_rms)
+                                         or spec.misses("circle_max", metrics.circle_max)
+                                         or spec.misses("saturation", metrics.saturation))
+    if result is None:
+        why = "with these gains the loop diverges; a sampled PID does when a gain is too high for dt."
+    elif on_circle:
+        why = _why(result, metrics, term, j, factor)
+    elif spec.misses("overshoot", metrics.overshoot):
+        why = (f"the hand shoots {1e3 * metrics.overshoot:.2f} mm past the dwell point: the error integrated along "
+               "the line keeps pushing after the reference stops.")
+    else:
+        why = "the hand creeps towards the dwell point, too slowly for the settling bound."
+    return [f"{why} {move}", f"{_metrics_text(metrics)} now; with that one change: {_metrics_text(after)}."]
 
 
 def _resolve_gains(gains):
@@ -1473,11 +1642,14 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
     Runs :func:`~twolink_lib.simulate` (the fast engine, about 1 ms) on
     ``scenario`` (default :func:`~twolink_lib.paper_scenario`) with the gains,
     prints every metric of :func:`response_metrics` against its bound and,
-    when a bound is missed, which gain to move and why: a torque at its limit
-    (lower the gain whose term pushes it there), a ringing joint (raise Kd or
-    lower the gain raised last), a lagging circle (raise Ki on the joint that
-    causes most of the error), a large miss where the circle starts (raise Kp),
-    an overshoot at the dwell, or a loop that went unstable.
+    when a bound is missed, which gain to move and why. The move is found by
+    trying every gain halved, doubled and moved by a fifth (two dozen more runs), keeping the
+    one change that brings the run closest to the spec, so that all gains,
+    divergence and saturation are weighed together; the reason is read off the
+    run: chatter (a Kd above the joint's effective inertia over dt), the kick
+    at the stretched start, an I term that makes the joint swing and wind up,
+    a P term asking for more torque than the motor has, ringing, a lagging
+    circle or a late miss. The metrics with that one change are printed too.
 
     Parameters
     ----------
@@ -1503,14 +1675,12 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
       overshoot at dwell:    2.93 mm   (not in the spec)
       settling (1 mm):       0.25 s    (not in the spec)
       peak torque:          10.00 N m  (limit 10 N m)
-      what to move:       joint 1 is at its torque limit in 0.1 % of the samples, pushed there mostly by
-                          the D term: it multiplies every change of error by Kd/dt = 200, and the error
-                          jumps where the arm leaves its stretched start pose. Lower Kd on joint 1 (now
-                          2).
-      and then:           on the circle the hand lags its reference; joint 1 causes most of the error
-                          (2.17 mm RMS, joint 2: 1.02 mm). The circle keeps changing the torque gravity
-                          needs, and with Ki = 40 the integral builds it up too slowly, so a
-                          proportional error has to supply it: raise Ki on joint 1 (try doubling it).
+      what to move:       on the circle the hand lags its reference; joint 1 causes 2.17 mm RMS of the
+                          error (joint 2: 1.02 mm). The circle keeps changing the torque gravity needs,
+                          and with Ki = 40 the integral builds it up too slowly, so a proportional error
+                          has to supply it. Raise Ki on joint 1 (now 40; try 80).
+      trying it:          circle RMS 2.76 mm, max 4.70 mm, 0.1 % saturated now; with that one change:
+                          circle RMS 1.99 mm, max 3.17 mm, 0.1 % saturated.
     """
     task = "tuning"
     base = scenario if scenario is not None else paper_scenario()
@@ -1530,17 +1700,16 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
     try:
         result = simulate(run)
     except SimulationError as error:
+        advice = _tuning_advice(run, None, None, spec)
         return _report(task, FAILED, f"{heading}: {error}",
-                       [("what to move", "the loop went unstable, which a sampled PID does when its gains are too "
-                                         "high for dt: go back to gains that ran and raise one at a time, by less; "
-                                         "large Kd and Ki are the usual culprits.")])
+                       [("what to move", advice[0]), *[("trying it", text) for text in advice[1:]]])
     metrics = response_metrics(result, spec.settle_band)
     rows = _spec_table(metrics, spec, run.torque_limit)
     details = [(name, text) for name, _, text in rows]
     if all(ok for _, ok, _ in rows):
         return _report(task, PASSED, f"{heading} meets every bound of the spec:", details)
-    advice = _tuning_advice(result, metrics, spec)
-    details += [("what to move" if i == 0 else "and then", text) for i, text in enumerate(advice)]
+    advice = _tuning_advice(run, result, metrics, spec)
+    details += [("what to move", advice[0]), *[("trying it", text) for text in advice[1:]]]
     return _report(task, FAILED, f"{heading}:", details)
 
 
@@ -1631,9 +1800,11 @@ def check_matlab_column(func) -> CheckResult:
         unknown="print tau and your answer's .shape: it should be column i (counted from 1) as shape (2, 1).")
 
 
-def _acceleration_variant(M, C, G, thdot, torque, *, star=(False, False), solve=True, brackets=True):
+def _acceleration_variant(M, C, G, thdot, torque, *, star=(False, False), solve=True, brackets=True, gravity=True):
     """MATLAB's ``inv(M) * (torque - C * thdot - G)`` as numpy might read it; ``star`` marks element-wise ``*``."""
     inner = C * thdot if star[1] else C @ thdot
+    if not gravity:
+        G = np.zeros_like(G)
     outer = np.linalg.inv(M) if solve else M
     if not brackets:
         return outer @ torque - inner - G
@@ -1647,7 +1818,7 @@ def check_matlab_acceleration(func) -> CheckResult:
     In numpy ``*`` multiplies element by element; the matrix product is ``@``,
     and ``np.linalg.solve(M, b)`` computes ``inv(M) @ b`` without forming the
     inverse. Vectors are 1-D, shape (2,). Recognises ``*`` in place of ``@``
-    (either product), ``M`` in place of ``inv(M)`` and lost brackets.
+    (either product), ``M`` in place of ``inv(M)``, lost brackets and a missing ``G``.
 
     Parameters
     ----------
@@ -1683,12 +1854,22 @@ def check_matlab_acceleration(func) -> CheckResult:
                  lambda *a: _acceleration_variant(*a, solve=False)),
         _Mistake("the brackets were lost: inv(M) multiplies the whole of (torque - C @ thdot - G).",
                  lambda *a: _acceleration_variant(*a, brackets=False)),
+        _Mistake("G, the gravity torques, is missing: thddot = inv(M) @ (torque - C @ thdot - G).",
+                 lambda *a: _acceleration_variant(*a, gravity=False)),
     ]
     return _check_answers(
         "matlab_acceleration", func, cases, _acceleration_variant, mistakes,
         verified="Checked 6 sets of M, C, g, rates and torques: thddot = inv(M) @ (torque - C @ thdot - G), "
                  "shape (2,), to 1e-6 (relative).",
         unknown="compute the bracket first, print its shape (it should be (2,)), then solve with M.")
+
+
+def _no_dense_output(func, case, error) -> str:
+    """Say so when an answer called ``solution.sol``, which is None without ``dense_output=True``."""
+    if isinstance(error, TypeError) and "'NoneType' object is not callable" in str(error):
+        return ("solution.sol is None: solve_ivp builds that interpolating function only when called with "
+                "dense_output=True. The final state is stored anyway, in the last column, solution.y[:, -1].")
+    return ""
 
 
 def check_matlab_final_state(func) -> CheckResult:
@@ -1737,4 +1918,5 @@ def check_matlab_final_state(func) -> CheckResult:
         "matlab_final_state", func, cases, lambda solution: solution.y[:, -1], mistakes,
         verified="Checked 3 solve_ivp results of the falling arm (y of shape (4, 7)): the final state is "
                  "solution.y[:, -1], shape (4,).",
-        unknown="print solution.y.shape: rows are the four states, columns the times.")
+        unknown="print solution.y.shape: rows are the four states, columns the times.",
+        explain_error=_no_dense_output)
