@@ -3,7 +3,7 @@
 The helper library of the course. Data flows one way:
 
     ArmParams, LineDwellCircle  ->  Scenario  ->  simulate()  ->  SimulationResult  ->  plotting
-                                             simulate_batch()  ->  BatchMetrics        ->  dashboard
+                                             simulate_batch()  ->  BatchMetrics        ->  heat maps
 
 Conventions: ``theta1`` from the +x axis, ``theta2`` relative to link 1,
 counter-clockwise positive, radians; gravity along -y; SI units; state

@@ -149,9 +149,10 @@ def metrics_line(result: SimulationResult) -> str:
     Examples
     --------
     >>> print(metrics_line(simulate(paper_scenario())))
-    circle error RMS 2.76 mm, max 4.70 mm | max |torque| 10.00 N m | at the torque limit 0.1 % of samples
+    circle error RMS 2.76 mm, max 4.70 mm | max |torque| 10.00 N m | at the torque limit 0.1 % of samples (1 of 1001)
     """
-    limit = (f"at the torque limit {100 * result.saturation:.1f} % of samples"
+    saturated = round(result.saturation * result.t.size)
+    limit = (f"at the torque limit {100 * result.saturation:.1f} % of samples ({saturated} of {result.t.size})"
              if math.isfinite(result.scenario.torque_limit) else "no torque limit")
     return (f"circle error RMS {1e3 * result.circle_rms:.2f} mm, max {1e3 * result.circle_max:.2f} mm | "
             f"max |torque| {result.max_torque:.2f} N m | {limit}")

@@ -22,8 +22,8 @@ __all__ = ["forward_kinematics", "inverse_kinematics", "jacobian", "reach_cosine
 #: several textbooks call this same branch "elbow up".
 ELBOW_BRANCHES = ("down", "up")
 
-# Targets this far outside the annulus (relative to the outer reach) count as
-# round-off and are clipped onto the boundary rather than rejected.
+# Targets whose |D| exceeds 1 by less than this (scaled by (L1 + L2) / min(L1, L2))
+# count as round-off and are clipped onto the boundary rather than rejected.
 _BOUNDARY_TOLERANCE = 1e-9
 
 
@@ -180,9 +180,12 @@ def _raise_if_out_of_reach(x, y, arm: ArmParams) -> None:
         i = np.flatnonzero(outside)[0]
         xi, yi = x.flat[i], y.flat[i]
         inner, outer = arm.reach
+        distance = f"{np.hypot(xi, yi):.6g}"
+        if float(distance) in (inner, outer):  # six digits would hide by how much it misses
+            distance = f"{np.hypot(xi, yi):.12g}"
         raise UnreachableTargetError(
             f"target ({xi:.6g}, {yi:.6g}) is out of reach: its distance from the base is "
-            f"{np.hypot(xi, yi):.6g} m, and this arm can reach distances from {inner:.6g} m to {outer:.6g} m.")
+            f"{distance} m, and this arm can reach distances from {inner:.6g} m to {outer:.6g} m.")
 
 
 def jacobian(q, arm: ArmParams):
