@@ -10,6 +10,7 @@ import csv
 import importlib.util
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -167,6 +168,22 @@ def test_a_student_edit_is_never_overwritten(course_copy, capsys, how):
     assert "02_kinematics.ipynb" in said and "nothing was written" in said
     for way_to_keep in ("cp ", "git commit", "git stash"):
         assert way_to_keep in said
+
+
+def test_the_copy_step_of_the_refusal_works(course_copy, capsys, monkeypatch):
+    """Doing exactly what the message says (copy, then git checkout) keeps the work and lets the tool run."""
+    monkeypatch.chdir(course_copy)  # a student runs it from the course folder
+    exercise = course_copy / "exercises" / "02_kinematics.ipynb"
+    edit_title(exercise, "# my answers, not committed")
+    work = exercise.read_bytes()
+    code, said = run_tool(course_copy, capsys)
+    assert code == 1
+    step = re.search(r"copy it, then reset the original: (cp \S+ \S+) && (git checkout -- \S+)", said)
+    mine = step.group(1).split()[2]
+    subprocess.run(step.group(1).split(), cwd=course_copy, check=True)
+    subprocess.run(step.group(2).split(), cwd=course_copy, check=True)
+    assert run_tool(course_copy, capsys)[0] == 0
+    assert (course_copy / mine).read_bytes() == work
 
 
 def test_an_untracked_exercise_identical_to_the_generated_one_is_fine(course_copy, capsys):

@@ -89,9 +89,13 @@ def refusal(problems: list[tuple[Path, str]]) -> str:
     for path, reason in problems:
         lines.append(f"  {shown(path)} {reason}.")
     first = Path(shown(problems[0][0]))
+    mine = first.with_name(f"{first.stem}_mine.ipynb")
     lines += ["To keep your work, do one of these, then run make exercises again:",
-              f"  copy it:   cp {first} {first.stem}_mine.ipynb",
-              f"  commit it: git add {first} && git commit -m 'my exercise work'",
+              f"  copy it, then reset the original: cp {first} {mine} && git checkout -- {first}",
+              f"    (if git does not track {first} yet, delete it instead of `git checkout`)",
+              f"  commit it: git add {first} && git commit -m 'my exercise work'; make exercises then resets",
+              f"    {first} to the generated version, and your work stays in that commit:",
+              f"    git show HEAD:{first} > {mine} gets it back",
               "  or set it aside with `git stash` (and get it back with `git stash pop`)."]
     return "\n".join(lines)
 
