@@ -220,7 +220,8 @@ def test_joint_reference_is_continuous_along_the_paper_path(exponent):
     t = np.arange(int(10.0 / dt) + 1) * dt
     steps = np.abs(np.diff(joint_reference(PAPER_PATH, t, PAPER_ARM), axis=0)).max(axis=1)
     assert steps.max() <= 1.01 * math.sqrt(1.2 * dt)
-    assert steps[t[1:] > 0.1].max() <= 1.75 * dt
+    # Steps that start after 0.1 s: one that starts earlier still sees the steeper part of the root.
+    assert steps[t[:-1] >= 0.1].max() <= 1.75 * dt
 
 
 @PROPERTIES
