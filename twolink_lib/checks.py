@@ -1563,7 +1563,9 @@ def _why(result: SimulationResult, metrics: ResponseMetrics, term: str, j: int, 
         return (f"the I term of joint {j + 1} is too strong: with Ki = {s.ki[j]:g} the integral keeps pushing long "
                 f"after the error changes sign, so the joint overshoots and swings (its error changes sign "
                 f"{d['reversals'][j]} times on the circle) and winds up while the torque is clipped "
-                f"({100 * d['saturated'][j]:.1f} % of the samples at the limit; this PID has no anti-windup).")
+                f"({100 * d['saturated'][j]:.1f} % of the samples at the limit; "
+                + ("this PID has no anti-windup)." if s.pid.anti_windup == "none"
+                   else f"even with {s.pid.anti_windup} anti-windup)."))
     if term == "kp" and factor < 1:
         return (f"Kp = {s.kp[j]:g} on joint {j + 1} asks for more torque than the motor has for errors this large "
                 f"({100 * d['saturated'][j]:.1f} % of the samples at the limit), or stiffens the loop past what its "
@@ -1696,7 +1698,8 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
         run = dataclasses.replace(base, kp=kp, ki=ki, kd=kd)
     except ValueError as error:
         return _report(task, FAILED, f"these gains cannot be used: {error}")
-    heading = f"{_gain_text('Kp', run.kp)}, {_gain_text('Ki', run.ki)}, {_gain_text('Kd', run.kd)} on the paper's run"
+    where = "the paper's run" if scenario is None else "your scenario"
+    heading = f"{_gain_text('Kp', run.kp)}, {_gain_text('Ki', run.ki)}, {_gain_text('Kd', run.kd)} on {where}"
     try:
         result = simulate(run)
     except SimulationError as error:
