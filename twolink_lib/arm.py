@@ -15,7 +15,6 @@ Conventions used throughout the library
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
