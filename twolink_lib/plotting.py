@@ -124,7 +124,8 @@ def plot_paper_figures(result, figure=None):
     """
     if figure is None:
         figure = plt.figure(figsize=PAPER_FIGURE_SIZE, layout="constrained")
-    axes = figure.subplots(1, 3)
+    # The path panel is square in metres, so it needs less width than the two time plots.
+    axes = figure.subplots(1, 3, width_ratios=(1.25, 1.25, 1.0))
     plot_joint_angles(result, axes[0])
     plot_torques(result, axes[1])
     plot_path(result, axes[2])
