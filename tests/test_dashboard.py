@@ -2,6 +2,7 @@
 
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -46,7 +47,8 @@ def test_a_diverging_run_shows_a_message_and_keeps_the_last_good_data():
     second = run_dashboard_model({**DEFAULT_VALUES, "kp1": 40.0}, first)
     wild = run_dashboard_model(DIVERGING, second)
     assert wild.diverged
-    assert wild.message.startswith("The simulation diverged at t = 0.320 s")
+    # When an unstable loop blows up depends on round-off, so only the form of the time is checked.
+    assert re.match(r"The simulation diverged at t = \d+\.\d{3} s: there is no torque limit", wild.message)
     assert wild.message.endswith("The plots still show the last good run.")
     assert wild.result is second.result and wild.previous is second.previous
     assert wild.scenario.kd == (2.0, 2.0) and math.isinf(wild.scenario.torque_limit)

@@ -191,8 +191,8 @@ def run_dashboard_model(values: dict, last: DashboardState | None = None) -> Das
     >>> wild = run_dashboard_model({**DEFAULT_VALUES, "torque_limit": math.inf, "kd2": 2.0}, state)
     >>> wild.diverged, wild.result is state.result
     (True, True)
-    >>> print(wild.message)
-    The simulation diverged at t = 0.320 s: there is no torque limit, so large errors give huge torques; set a finite torque_limit (the paper uses 10 N m) or lower the gains. The plots still show the last good run.
+    >>> print(wild.message)  # doctest: +ELLIPSIS
+    The simulation diverged at t = ... s: there is no torque limit, so large errors give huge torques; set a finite torque_limit (the paper uses 10 N m) or lower the gains. The plots still show the last good run.
     """
     values = dict(values)
     scenario = scenario_from_values(values)

@@ -93,6 +93,12 @@ def inverse_kinematics(x, y, arm: ArmParams, elbow: str = "down"):
       (the paper's branch, ``theta2 >= 0``) and ``s = -1`` for ``elbow="up"``;
     * ``theta1 = atan2(y, x) - atan2(L2 sin(theta2), L1 + L2 cos(theta2))``.
 
+    ``theta2`` is computed in the equivalent half-angle form
+    ``theta2 = 2 s atan2(sqrt((L1 + L2)**2 - r**2), sqrt(r**2 - (L1 - L2)**2))``
+    with ``r**2 = x**2 + y**2``: near the edges of the workspace ``D`` is
+    within round-off of +-1, and ``sqrt(1 - D**2)`` would lose half the digits
+    (at ``r = 1e-9`` m from the base of an equal-link arm, all of them).
+
     The sign ``s`` is applied once, in ``theta2``; ``theta1`` then follows from
     ``theta2`` alone. (The paper's Python script applies it a second time in
     ``theta1``, which is wrong for the other branch.)
@@ -147,9 +153,14 @@ def inverse_kinematics(x, y, arm: ArmParams, elbow: str = "down"):
         raise ValueError(f"target ({x.flat[i]}, {y.flat[i]}) is not a finite point: "
                          "x and y must be finite numbers in metres.")
     _raise_if_out_of_reach(x, y, arm)
-    d = np.clip(reach_cosine(x, y, arm), -1.0, 1.0)
+    r = np.hypot(x, y)
+    outer, inner = arm.L1 + arm.L2, abs(arm.L1 - arm.L2)
+    # Products of sums and differences keep the digits that squaring and subtracting would lose;
+    # clipping at zero accepts the round-off the reach test allowed.
+    to_outer = np.sqrt(np.maximum((outer - r) * (outer + r), 0.0))
+    to_inner = np.sqrt(np.maximum((r - inner) * (r + inner), 0.0))
     sign = 1.0 if elbow == "down" else -1.0
-    theta2 = np.arctan2(sign * np.sqrt(1.0 - d**2), d)
+    theta2 = 2.0 * sign * np.arctan2(to_outer, to_inner)
     theta1 = np.arctan2(y, x) - np.arctan2(arm.L2 * np.sin(theta2), arm.L1 + arm.L2 * np.cos(theta2))
     # Keep theta1 in (-pi, pi] so that both branches report the same range.
     theta1 = np.pi - np.mod(np.pi - theta1, 2 * np.pi)
