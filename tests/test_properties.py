@@ -110,11 +110,13 @@ torques = st.tuples(st.floats(-10.0, 10.0, **finite), st.floats(-10.0, 10.0, **f
 def rate_along(function, x, direction, h):
     """d/ds function(x + s direction) at s = 0 by fourth-order central differences.
 
-    Returns the rate and its round-off bound, ``(1 + 8 + 8 + 1) eps max|f| / (12 h)``.
+    Returns the rate and its round-off bound, ``(1 + 8 + 8 + 1) u max|f| / (12 h)``
+    with ``u = 8 eps``: each value takes a few rounded operations, so it is
+    trusted to 8 units in the last place, not one (a randomised run found 4.5).
     """
     values = [np.asarray(function(x + k * h * direction)) for k in (-2, -1, 1, 2)]
     rate = (values[0] - 8 * values[1] + 8 * values[2] - values[3]) / (12 * h)
-    round_off = 18 * np.finfo(float).eps * max(np.abs(v).max() for v in values) / (12 * h)
+    round_off = 18 * 8 * np.finfo(float).eps * max(np.abs(v).max() for v in values) / (12 * h)
     return rate, round_off
 
 
