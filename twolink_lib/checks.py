@@ -43,7 +43,7 @@ from .dynamics import coriolis_matrix, damping_matrix, energy, gravity_vector, m
 from .kinematics import ELBOW_BRANCHES, forward_kinematics, inverse_kinematics, jacobian
 from .pid import PID, pid_update
 from .scenario import PAPER_GAINS, Scenario, paper_scenario
-from .simulate import SimulationError, SimulationResult, simulate
+from .simulate import SimulationError, SimulationResult, at_torque_limit, circle_phase, simulate
 from .trajectory import PAPER_PATH, joint_reference
 
 __all__ = ["CheckResult", "PASSED", "FAILED", "NOT_ATTEMPTED",
@@ -1471,13 +1471,13 @@ def _joint_diagnosis(result: SimulationResult):
     hand moves when that joint alone is off by its error.
     """
     scenario = result.scenario
-    on_circle = result.t >= scenario.path.circle_start - 1e-9
+    on_circle = circle_phase(result.t, scenario.path.circle_start)
     error = _wrapped(result.q_des - result.q)[on_circle]   # a joint that spun round is off by less than a turn
     lever = np.linalg.norm(jacobian(result.q[on_circle], scenario.arm), axis=1)   # (m, 2): |J[:, j]|
     caused = np.abs(lever * error)
     hand = np.hypot(result.xe - result.xe_d, result.ye - result.ye_d)[on_circle]
     worst = int(np.argmax(hand))
-    at_limit = np.abs(result.tau) >= scenario.torque_limit * (1 - 1e-12)
+    at_limit = at_torque_limit(result.tau, scenario.torque_limit)
     # The three PID terms, rebuilt from the run, averaged over the samples where each joint is at its limit.
     full_error = result.q_des - result.q
     terms = np.stack([np.asarray(scenario.kp) * full_error,
@@ -1537,7 +1537,7 @@ _TERM_NAMES = {"kp": "Kp", "ki": "Ki", "kd": "Kd"}
 def _chatter(result: SimulationResult, joint: int) -> int:
     """Samples where the joint's torque is at its limit with the opposite sign from the sample before."""
     tau = result.tau[:, joint]
-    at_limit = np.abs(tau) >= result.scenario.torque_limit * (1 - 1e-12)
+    at_limit = at_torque_limit(tau, result.scenario.torque_limit)
     flips = np.sign(tau[1:]) * np.sign(tau[:-1]) < 0
     return int(np.count_nonzero(at_limit[1:] & flips))
 

@@ -29,7 +29,8 @@ from .pid import PID, pid_update
 from .scenario import Scenario
 from .trajectory import joint_reference
 
-__all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "circle_errors", "run_metrics"]
+__all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "circle_phase", "at_torque_limit",
+           "circle_errors", "run_metrics"]
 
 ENGINES = ("fast", "reference")
 
@@ -101,6 +102,27 @@ class SimulationResult:
                 f"max |torque|: {self.max_torque:.2f} N m, saturated samples: {100 * self.saturation:.1f} %")
 
 
+def circle_phase(t, circle_start: float):
+    """Which sample times belong to the circle phase, ``t >= circle_start``.
+
+    A sample that lands on ``circle_start`` up to round-off (``k dt`` for
+    ``k = 500``, ``dt = 0.01``) counts as on the circle.
+
+    >>> circle_phase(np.arange(4) * 0.01, 0.02)
+    array([False, False,  True,  True])
+    """
+    return np.asarray(t) >= circle_start - 1e-9
+
+
+def at_torque_limit(tau, torque_limit: float):
+    """Which torques sit at the limit, up to round-off; same shape as ``tau``.
+
+    >>> at_torque_limit(np.array([10.0, -10.0, 9.99]), 10.0)
+    array([ True,  True, False])
+    """
+    return np.abs(tau) >= torque_limit * (1 - 1e-12)
+
+
 def circle_errors(t, xe, ye, xe_d, ye_d, circle_start: float):
     """End-effector distance errors during the circle phase, ``t >= circle_start``.
 
@@ -112,8 +134,7 @@ def circle_errors(t, xe, ye, xe_d, ye_d, circle_start: float):
     ...               np.array([0.0, 0.003, 0.0]), np.array([0.0, 0.004, 0.0]), 5.0)
     array([0.005, 0.   ])
     """
-    on_circle = np.asarray(t) >= circle_start - 1e-9
-    return np.hypot(xe - xe_d, ye - ye_d)[..., on_circle]
+    return np.hypot(xe - xe_d, ye - ye_d)[..., circle_phase(t, circle_start)]
 
 
 def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
@@ -192,7 +213,7 @@ def run_metrics(scenario: Scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d) -> dic
     comes back with the leading shape (...), a 0-d array for a single run.
     """
     errors = circle_errors(t, xe, ye, xe_d, ye_d, scenario.path.circle_start)
-    saturated = np.any(np.abs(tau) >= scenario.torque_limit * (1 - 1e-12), axis=-1)
+    saturated = np.any(at_torque_limit(tau, scenario.torque_limit), axis=-1)
     no_circle = np.full(np.shape(xe)[:-1], math.nan)
     on_circle = errors.shape[-1] > 0
     return {
