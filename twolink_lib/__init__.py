@@ -24,8 +24,8 @@ from .dynamics import (coriolis_matrix, damping_matrix, energy, gravity_vector, 
 from .kinematics import UnreachableTargetError, forward_kinematics, inverse_kinematics, is_reachable, jacobian
 from .pid import PID, PIDOptions
 from .scenario import PAPER_GAINS, Scenario, paper_scenario
-from .simulate import SimulationError, SimulationResult, simulate
-from .sweep import BatchMetrics, simulate_batch
+from .batch import BatchMetrics, simulate_batch
+from .closed_loop import SimulationError, SimulationResult, simulate
 from .trajectory import PAPER_PATH, LineDwellCircle, joint_reference
 
 __version__ = "0.1.0"

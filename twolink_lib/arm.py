@@ -21,7 +21,12 @@ import numpy as np
 
 from ._validation import real_number
 
-__all__ = ["ArmParams", "PAPER_ARM", "joint_array"]
+__all__ = ["ArmParams", "PAPER_ARM", "joint_array", "COEFFICIENT_NAMES"]
+
+#: The order of :meth:`ArmParams.coefficients`, the flat tuple compiled kernels read.
+COEFFICIENT_NAMES = ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g", "I1", "I2")
+# Each entry's index in that tuple, so compiled code reads ``c[C_M2]`` rather than ``c[5]``.
+C_L1, C_L2, C_R1, C_R2, C_M1, C_M2, C_B1, C_B2, C_G, C_I1, C_I2 = range(len(COEFFICIENT_NAMES))
 
 
 def _check(name: str, value: float, ok: bool, allowed: str) -> None:
@@ -118,10 +123,13 @@ class ArmParams:
     def coefficients(self) -> tuple[float, ...]:
         """The arm as a flat tuple of floats, in field order, for compiled kernels.
 
-        Order: ``(L1, L2, r1, r2, m1, m2, b1, b2, g, I1, I2)``.
+        Order: :data:`COEFFICIENT_NAMES`, ``(L1, L2, r1, r2, m1, m2, b1, b2, g, I1, I2)``;
+        the constants ``C_L1`` ... ``C_I2`` of this module are the indices.
+
+        >>> PAPER_ARM.coefficients()[C_M2]
+        0.5
         """
-        return tuple(float(getattr(self, name)) for name in
-                     ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g", "I1", "I2"))
+        return tuple(float(getattr(self, name)) for name in COEFFICIENT_NAMES)
 
 
 class _SlenderRodInertia(float):

@@ -43,7 +43,8 @@ from .dynamics import coriolis_matrix, damping_matrix, energy, gravity_vector, m
 from .kinematics import ELBOW_BRANCHES, forward_kinematics, inverse_kinematics, jacobian
 from .pid import PID, pid_update
 from .scenario import PAPER_GAINS, Scenario, paper_scenario
-from .simulate import SimulationError, SimulationResult, at_torque_limit, circle_phase, simulate
+from .closed_loop import SimulationError, SimulationResult, simulate
+from .metrics import TUNING_SPEC, ResponseMetrics, TuningSpec, at_torque_limit, circle_phase, response_metrics
 from .trajectory import PAPER_PATH, joint_reference
 
 __all__ = ["CheckResult", "PASSED", "FAILED", "NOT_ATTEMPTED",
@@ -1313,138 +1314,6 @@ def check_control_loop(func) -> CheckResult:
 
 
 # --- 05: tuning -------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class TuningSpec:
-    """What "well tuned" means in the tuning exercise: upper bounds, ``None`` for "not required".
-
-    Parameters
-    ----------
-    circle_rms, circle_max : float or None
-        End-effector distance error on the circle (``t >= circle_start``), RMS and largest, in m.
-    saturation : float or None
-        Fraction of samples with a torque at its limit, between 0 and 1; 0 means never.
-    overshoot : float or None
-        How far the hand may pass the dwell point along the line's direction, in m.
-    settling_time : float or None
-        Time in s after the line ends within which the hand must settle within
-        ``settle_band`` of the dwell point (and stay there until the circle begins).
-    settle_band : float
-        The settling band in m, > 0.
-
-    Examples
-    --------
-    >>> TUNING_SPEC.circle_rms, TUNING_SPEC.circle_max, TUNING_SPEC.saturation, TUNING_SPEC.overshoot
-    (0.0015, 0.004, 0.0, None)
-    >>> TuningSpec(circle_rms=-1.0)
-    Traceback (most recent call last):
-    ...
-    ValueError: TuningSpec.circle_rms = -1.0 is not allowed: a bound must be a finite number >= 0, or None for no bound.
-    """
-
-    circle_rms: float | None = 1.5e-3
-    circle_max: float | None = 4.0e-3
-    saturation: float | None = 0.0
-    overshoot: float | None = None
-    settling_time: float | None = None
-    settle_band: float = 1e-3
-
-    def __post_init__(self) -> None:
-        for name in ("circle_rms", "circle_max", "saturation", "overshoot", "settling_time"):
-            value = getattr(self, name)
-            if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"TuningSpec.{name} = {value!r} is not allowed: a bound must be a finite number "
-                                 ">= 0, or None for no bound.")
-        band = self.settle_band
-        if not (isinstance(band, (int, float)) and math.isfinite(band) and band > 0):
-            raise ValueError(f"TuningSpec.settle_band = {band!r} is not allowed: it must be a finite number > 0 (m).")
-
-    def misses(self, name: str, value: float) -> bool:
-        """Whether ``value`` of the metric ``name`` is beyond its bound (never, without a bound).
-
-        >>> TUNING_SPEC.misses("circle_rms", 2.76e-3), TUNING_SPEC.misses("overshoot", 1.0)
-        (True, False)
-        """
-        bound = getattr(self, name)
-        return bound is not None and not value <= bound
-
-
-#: The specification of lesson 05 and its exercise: circle RMS below 1.5 mm, circle
-#: max below 4.0 mm, and never at the torque limit. The paper's gains miss all three
-#: (2.76 mm, 4.70 mm, one saturated sample).
-TUNING_SPEC = TuningSpec()
-
-
-@dataclass(frozen=True)
-class ResponseMetrics:
-    """How well a closed-loop run on the line-dwell-circle path tracked its reference.
-
-    Attributes
-    ----------
-    circle_rms, circle_max : float
-        End-effector error on the circle, RMS and largest, m.
-    overshoot : float
-        How far the hand passed the dwell point along the line's direction
-        during the dwell, m (0 if it never passed it).
-    settling_time : float
-        Time after the line ends until the hand stays within the band of the
-        dwell point for the rest of the dwell, s; ``inf`` if it never does.
-    peak_torque : float
-        Largest ``|tau|``, N m.
-    saturation : float
-        Fraction of samples with at least one torque at its limit.
-    """
-
-    circle_rms: float
-    circle_max: float
-    overshoot: float
-    settling_time: float
-    peak_torque: float
-    saturation: float
-
-
-def response_metrics(result: SimulationResult, settle_band: float = TUNING_SPEC.settle_band) -> ResponseMetrics:
-    """Measure a run: circle errors, overshoot and settling at the dwell, torque peak, saturation.
-
-    The dwell is ``line_end <= t <= circle_start``: the reference stands still
-    at the circle's first point after a straight line, so it shows the step
-    response: whether the hand shoots past the point, and how soon it settles.
-
-    Parameters
-    ----------
-    result : SimulationResult
-    settle_band : float
-        Settling band in m.
-
-    Returns
-    -------
-    ResponseMetrics
-
-    Examples
-    --------
-    >>> from twolink_lib import paper_scenario, simulate
-    >>> m = response_metrics(simulate(paper_scenario()))
-    >>> print(f"{1e3 * m.circle_rms:.2f} mm, {1e3 * m.overshoot:.2f} mm, {m.settling_time:.2f} s, "
-    ...       f"{m.peak_torque:.1f} N m, {100 * m.saturation:.1f} %")
-    2.76 mm, 2.93 mm, 0.25 s, 10.0 N m, 0.1 %
-    """
-    path = result.scenario.path
-    dwell = (result.t >= path.line_end - 1e-9) & (result.t <= path.circle_start + 1e-9)
-    target = np.asarray(path.circle_entry)
-    direction = target - np.asarray(path.start)
-    direction = direction / np.linalg.norm(direction)
-    offset = np.stack([result.xe[dwell], result.ye[dwell]], axis=-1) - target
-    overshoot = max(0.0, float((offset @ direction).max()))
-    outside = np.flatnonzero(np.hypot(offset[:, 0], offset[:, 1]) >= settle_band)
-    if outside.size == 0:
-        settling = 0.0
-    elif outside[-1] == offset.shape[0] - 1:
-        settling = math.inf
-    else:
-        settling = float(result.t[dwell][outside[-1] + 1] - path.line_end)
-    return ResponseMetrics(circle_rms=result.circle_rms, circle_max=result.circle_max, overshoot=overshoot,
-                           settling_time=settling, peak_torque=result.max_torque, saturation=result.saturation)
-
 
 def _spec_table(metrics: ResponseMetrics, spec: TuningSpec, limit: float):
     """Rows ``(name, ok, text)`` comparing each metric with its bound, if it has one."""

@@ -23,7 +23,7 @@ import numpy as np
 
 from .kinematics import UnreachableTargetError
 from .scenario import paper_scenario
-from .simulate import ENGINES, SimulationError, SimulationResult, simulate
+from .closed_loop import ENGINES, SimulationError, SimulationResult, simulate
 
 __all__ = ["main", "CSV_COLUMNS", "write_csv"]
 

@@ -29,7 +29,8 @@ from .kinematics import UnreachableTargetError
 from .pid import ANTI_WINDUP_MODES, DERIVATIVE_MODES, PIDOptions
 from .plotting import arm_points, draw_arm, plot_joint_angles, plot_path, plot_torques
 from .scenario import PAPER_GAINS, Scenario, paper_scenario
-from .simulate import SimulationError, SimulationResult, simulate
+from .closed_loop import SimulationError, SimulationResult, simulate
+from .metrics import format_metrics
 
 __all__ = ["run_dashboard_model", "scenario_from_values", "metrics_line", "DashboardState", "DashboardFigure",
            "TuningDashboard", "DEFAULT_VALUES", "PRESETS", "SAMPLE_TIMES", "GAIN_RANGES", "TORQUE_LIMIT_RANGE",
@@ -151,11 +152,7 @@ def metrics_line(result: SimulationResult) -> str:
     >>> print(metrics_line(simulate(paper_scenario())))
     circle error RMS 2.76 mm, max 4.70 mm | max |torque| 10.00 N m | at the torque limit 0.1 % of samples (1 of 1001)
     """
-    saturated = round(result.saturation * result.t.size)
-    limit = (f"at the torque limit {100 * result.saturation:.1f} % of samples ({saturated} of {result.t.size})"
-             if math.isfinite(result.scenario.torque_limit) else "no torque limit")
-    return (f"circle error RMS {1e3 * result.circle_rms:.2f} mm, max {1e3 * result.circle_max:.2f} mm | "
-            f"max |torque| {result.max_torque:.2f} N m | {limit}")
+    return format_metrics(result, "line", torque_limit=result.scenario.torque_limit, samples=result.t.size)
 
 
 def run_dashboard_model(values: dict, last: DashboardState | None = None) -> DashboardState:
@@ -164,7 +161,7 @@ def run_dashboard_model(values: dict, last: DashboardState | None = None) -> Das
     A scenario equal to ``last``'s is not simulated again (moving only the
     arm-time slider redraws the arm); a new one is simulated, and ``last``'s
     run becomes the faint previous run. A run that diverges
-    (:class:`~twolink_lib.simulate.SimulationError`) gives a message saying so
+    (:class:`~twolink_lib.closed_loop.SimulationError`) gives a message saying so
     and keeps ``last``'s runs on the plots.
 
     Parameters

@@ -25,19 +25,25 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
-from .arm import ArmParams, joint_array
+from .arm import C_B1, C_B2, C_G, C_I1, C_I2, C_L1, C_M1, C_M2, C_R1, C_R2, ArmParams, joint_array
 
 __all__ = ["mass_matrix", "coriolis_matrix", "gravity_vector", "damping_matrix",
-           "joint_acceleration", "state_derivative", "energy"]
+           "joint_acceleration", "state_derivative", "energy", "MAX_SPEED", "MAX_ANGLE"]
+
+#: Beyond these a simulated arm has blown up even if its numbers are still finite:
+#: joint rates in rad/s (the engines stop there; the URDF states it as the joint's
+#: velocity limit) and angles in rad.
+MAX_SPEED = 1e4
+MAX_ANGLE = 1e6
 
 
 # --- the formulas, on plain numbers ------------------------------------------------
-# c is ArmParams.coefficients(): (L1, L2, r1, r2, m1, m2, b1, b2, g, I1, I2).
+# c is ArmParams.coefficients(), read by the named indices of twolink_lib.arm.
 
 @register_jitable
 def mass_terms(q2, c):
     """Entries ``(m11, m12, m22)`` of the symmetric mass matrix."""
-    L1, r1, r2, m1, m2, I1, I2 = c[0], c[2], c[3], c[4], c[5], c[9], c[10]
+    L1, r1, r2, m1, m2, I1, I2 = c[C_L1], c[C_R1], c[C_R2], c[C_M1], c[C_M2], c[C_I1], c[C_I2]
     coupling = m2 * L1 * r2 * np.cos(q2)
     m22 = I2 + m2 * r2 * r2
     m12 = m22 + coupling
@@ -48,14 +54,14 @@ def mass_terms(q2, c):
 @register_jitable
 def coriolis_terms(q2, dq1, dq2, c):
     """Entries ``(c11, c12, c21, c22)`` of the Christoffel-form C matrix."""
-    h = c[5] * c[0] * c[3] * np.sin(q2)
+    h = c[C_M2] * c[C_L1] * c[C_R2] * np.sin(q2)
     return -h * dq2, -h * (dq1 + dq2), h * dq1, 0.0 * h
 
 
 @register_jitable
 def gravity_terms(q1, q2, c):
     """Entries ``(g1, g2)`` of the gravity torque vector, ``g = dV/dq``."""
-    L1, r1, r2, m1, m2, grav = c[0], c[2], c[3], c[4], c[5], c[8]
+    L1, r1, r2, m1, m2, grav = c[C_L1], c[C_R1], c[C_R2], c[C_M1], c[C_M2], c[C_G]
     g2 = m2 * r2 * grav * np.cos(q1 + q2)
     g1 = (m1 * r1 + m2 * L1) * grav * np.cos(q1) + g2
     return g1, g2
@@ -71,8 +77,8 @@ def acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, c):
     m11, m12, m22 = mass_terms(q2, c)
     c11, c12, c21, c22 = coriolis_terms(q2, dq1, dq2, c)
     g1, g2 = gravity_terms(q1, q2, c)
-    rhs1 = tau1 - (c11 * dq1 + c12 * dq2) - g1 - c[6] * dq1
-    rhs2 = tau2 - (c21 * dq1 + c22 * dq2) - g2 - c[7] * dq2
+    rhs1 = tau1 - (c11 * dq1 + c12 * dq2) - g1 - c[C_B1] * dq1
+    rhs2 = tau2 - (c21 * dq1 + c22 * dq2) - g2 - c[C_B2] * dq2
     det = m11 * m22 - m12 * m12
     return (m22 * rhs1 - m12 * rhs2) / det, (m11 * rhs2 - m12 * rhs1) / det
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba.extending import register_jitable
 
-from ._validation import real_number
+from ._validation import joint_gains, positive_number, real_number
 
 __all__ = ["PIDOptions", "PID", "pid_update", "ANTI_WINDUP_MODES", "DERIVATIVE_MODES"]
 
@@ -30,6 +30,8 @@ __all__ = ["PIDOptions", "PID", "pid_update", "ANTI_WINDUP_MODES", "DERIVATIVE_M
 #: is frozen while the output is saturated and the error would push it further),
 #: ``"back-calculation"`` (the integral is pulled back by the saturation excess).
 ANTI_WINDUP_MODES = ("none", "clamping", "back-calculation")
+# The modes' codes in compiled code, their index in ANTI_WINDUP_MODES.
+NO_ANTI_WINDUP, CLAMPING, BACK_CALCULATION = range(len(ANTI_WINDUP_MODES))
 
 #: ``"error"`` (the paper: differentiate r - y) or ``"measurement"``
 #: (differentiate -y only, so a jump in the reference gives no derivative kick).
@@ -117,7 +119,8 @@ def pid_update(error, measured, integral, previous_error, previous_measured, pre
     u_min, u_max : float
         Output limits (use ``-inf, inf`` for none).
     anti_windup_code : int
-        Index into :data:`ANTI_WINDUP_MODES`.
+        ``NO_ANTI_WINDUP``, ``CLAMPING`` or ``BACK_CALCULATION``: the mode's
+        index in :data:`ANTI_WINDUP_MODES`.
     on_measurement : bool
         Differentiate ``-y`` instead of ``e``.
     filter_coefficient : float
@@ -147,12 +150,12 @@ def pid_update(error, measured, integral, previous_error, previous_measured, pre
     derivative = filter_coefficient * previous_derivative + (1.0 - filter_coefficient) * raw
     u = kp * error + ki * new_integral + kd * derivative
     clipped = min(max(u, u_min), u_max)
-    if anti_windup_code == 1 and clipped != u and error * (u - clipped) > 0.0:
+    if anti_windup_code == CLAMPING and clipped != u and error * (u - clipped) > 0.0:
         # Integrating this sample would only drive the output further into the limit.
         new_integral = integral
         u = kp * error + ki * new_integral + kd * derivative
         clipped = min(max(u, u_min), u_max)
-    elif anti_windup_code == 2 and ki > 0.0:
+    elif anti_windup_code == BACK_CALCULATION and ki > 0.0:
         excess = tracking_gain * dt * (clipped - u)
         # Dividing by a vanishing Ki (say 1e-311) would overflow the integral; its term is nil anyway.
         if abs(excess) < ki * 1e300:
@@ -185,13 +188,11 @@ class PID:
     """
 
     def __init__(self, kp, ki, kd, dt: float, limit=None, options: PIDOptions = PIDOptions()):
-        self.kp, self.ki, self.kd = (_gains(name, value) for name, value in (("kp", kp), ("ki", ki), ("kd", kd)))
+        self.kp, self.ki, self.kd = (joint_gains(name, value) for name, value in (("kp", kp), ("ki", ki), ("kd", kd)))
         if not (self.kp.shape == self.ki.shape == self.kd.shape):
             raise ValueError(f"kp, ki and kd must have one value per joint each; got shapes "
                              f"{self.kp.shape}, {self.ki.shape} and {self.kd.shape}.")
-        dt = real_number("dt", dt, allowed="a finite number > 0 in seconds")
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt = {dt!r} is not allowed: the sample time must be a finite number > 0 in seconds.")
+        dt = positive_number("dt", dt, allowed="a sample time, a finite number > 0 in seconds")
         limit = np.inf if limit is None else limit
         try:
             self.limit = np.broadcast_to(np.asarray(limit, dtype=float), self.kp.shape).copy()
@@ -239,9 +240,3 @@ class PID:
         self.previous_measured = measured.copy()
         return u
 
-
-def _gains(name: str, value) -> np.ndarray:
-    gains = np.atleast_1d(np.asarray(value, dtype=float))
-    if gains.ndim != 1 or not np.isfinite(gains).all() or (gains < 0).any():
-        raise ValueError(f"{name} = {value!r} is not allowed: gains must be finite numbers >= 0, one per joint.")
-    return gains

@@ -15,7 +15,7 @@ import numpy as np
 
 from .arm import PAPER_ARM, ArmParams
 from .kinematics import ELBOW_BRANCHES
-from ._validation import real_number
+from ._validation import joint_gains, real_number
 from .pid import PIDOptions
 from .trajectory import PAPER_PATH, LineDwellCircle
 
@@ -84,7 +84,8 @@ class Scenario:
         if not isinstance(self.pid, PIDOptions):
             raise TypeError(f"Scenario.pid must be a PIDOptions, not {type(self.pid).__name__}.")
         for name in ("kp", "ki", "kd"):
-            object.__setattr__(self, name, _pair(name, getattr(self, name)))
+            gains = joint_gains(f"Scenario.{name}", getattr(self, name), joints=2)
+            object.__setattr__(self, name, (float(gains[0]), float(gains[1])))
         dt, t_final = _real("dt", self.dt), _real("t_final", self.t_final)
         if not dt > 0:
             raise ValueError(f"Scenario.dt = {dt!r} is not allowed: the sample time must be > 0 seconds.")
@@ -129,17 +130,6 @@ class Scenario:
 
 def _real(name: str, value, allow_inf: bool = False) -> float:
     return real_number(f"Scenario.{name}", value, allow_inf=allow_inf)
-
-
-def _pair(name: str, value) -> tuple[float, float]:
-    try:
-        gains = tuple(float(v) for v in np.broadcast_to(np.asarray(value, dtype=float), (2,)))
-    except (TypeError, ValueError):
-        raise ValueError(f"Scenario.{name} = {value!r} is not allowed: give one gain per joint, "
-                         "for example (20.0, 20.0).") from None
-    if not all(math.isfinite(g) and g >= 0 for g in gains):
-        raise ValueError(f"Scenario.{name} = {value!r} is not allowed: gains must be finite numbers >= 0.")
-    return gains
 
 
 def paper_scenario() -> Scenario:

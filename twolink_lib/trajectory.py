@@ -17,7 +17,7 @@ from ._validation import real_number
 from .arm import ArmParams
 from .kinematics import UnreachableTargetError, inverse_kinematics, is_reachable
 
-__all__ = ["LineDwellCircle", "PAPER_PATH", "joint_reference"]
+__all__ = ["LineDwellCircle", "PAPER_PATH", "joint_reference", "reference_samples"]
 
 
 @dataclass(frozen=True)
@@ -158,6 +158,20 @@ def joint_reference(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "down
     array([[ 1.5708,  0.    ],
            [-0.1841,  1.9391]])
     """
+    return reference_samples(path, t, arm, elbow)[2]
+
+
+def reference_samples(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "down"):
+    """The hand reference and the joint reference at times ``t``, the path evaluated once.
+
+    Returns ``(x_d, y_d, q_des)``: shapes (n,), (n,) in m and (n, 2) in rad,
+    ``q_des`` as :func:`joint_reference` gives it.
+
+    >>> from twolink_lib import PAPER_ARM
+    >>> x_d, y_d, q_des = reference_samples(PAPER_PATH, [0.0, 4.0], PAPER_ARM)
+    >>> print(np.round(x_d, 3), np.round(q_des[1], 4))
+    [0.  0.2] [-0.1841  1.9391]
+    """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     x, y = path.position(t)
     try:
@@ -167,4 +181,4 @@ def joint_reference(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "down
         raise UnreachableTargetError(
             f"the reference path leaves the workspace at t = {t[first]:.4g} s, "
             f"at ({x[first]:.4g}, {y[first]:.4g}) m: {error}") from None
-    return np.unwrap(np.stack([theta1, theta2], axis=-1), axis=0)
+    return x, y, np.unwrap(np.stack([theta1, theta2], axis=-1), axis=0)

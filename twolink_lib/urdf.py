@@ -55,7 +55,7 @@ The joints are URDF ``continuous`` joints: revolute joints without position
 stops, as in the model (``theta`` may wind up past ``pi``; a URDF ``revolute``
 joint would need stops). URDF requires a velocity limit next to the effort
 limit; the file states 1e4 rad/s, the speed beyond which
-:func:`twolink_lib.simulate` declares a run diverged, so it never binds. URDF
+:func:`twolink_lib.simulate` declares a run diverged (``dynamics.MAX_SPEED``), so it never binds. URDF
 has no gravity: set it in the engine (``g = arm.g`` along world -Z).
 """
 
@@ -65,15 +65,13 @@ import math
 import xml.etree.ElementTree as ElementTree
 
 from .arm import ArmParams
+from .dynamics import MAX_SPEED
 
 __all__ = ["to_urdf", "ROD_RADIUS_FRACTION"]
 
 #: The nominal rod radius as a fraction of the link length, used for the
 #: inertia about the rod's own axis and for the visual cylinder.
 ROD_RADIUS_FRACTION = 1 / 50
-
-# URDF requires a velocity limit; this one is the simulator's own divergence bound.
-_VELOCITY_LIMIT = 1e4
 
 
 def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -> str:
@@ -143,7 +141,7 @@ def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -
         ElementTree.SubElement(joint, "child", link=link_name)
         ElementTree.SubElement(joint, "origin", **joint_origin)
         ElementTree.SubElement(joint, "axis", xyz="0 0 1")
-        ElementTree.SubElement(joint, "limit", effort=_number(limit), velocity=_number(_VELOCITY_LIMIT))
+        ElementTree.SubElement(joint, "limit", effort=_number(limit), velocity=_number(MAX_SPEED))
         ElementTree.SubElement(joint, "dynamics", damping=_number(damping), friction="0.0")
         # The next joint sits at the end of this link, in the same plane.
         parent, joint_origin = link_name, {"xyz": f"{_number(length)} 0 0", "rpy": "0 0 0"}

@@ -5,31 +5,33 @@ different PID gain sets and returns the metrics of every run as arrays
 (:class:`BatchMetrics`).
 
 Each run is exactly the fast engine's run: the compiled loop of
-:mod:`twolink_lib.simulate` (same PID law with saturation and every
+``twolink_lib._kernel`` (same PID law with saturation and every
 :class:`~twolink_lib.pid.PIDOptions`, same RK4 substeps) is called once per
 gain set, the sets spread over the CPU cores by numba's ``prange``. Reusing
 that one loop keeps a single source of truth for the control law and the
-integrator, so a batch agrees with single :func:`~twolink_lib.simulate.simulate`
+integrator, so a batch agrees with single :func:`~twolink_lib.closed_loop.simulate`
 runs to round-off. (A numpy RK4 vectorised over the sets was measured too:
 with the 8 substeps needed for 1e-6 rad it takes about 1.7 s for 1,000 sets
 against about 0.5 s here, and it would need a second copy of the PID law.)
 
 The metrics are computed from all the runs at once with numpy, with the
-definitions of :class:`~twolink_lib.simulate.SimulationResult`.
+definitions of :mod:`twolink_lib.metrics`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
-from numba import njit, prange
 
+from . import _kernel
+from ._validation import count, gain_sets
+from .closed_loop import MAX_SUBSTEPS
 from .kinematics import forward_kinematics
+from .metrics import RunMetrics, run_metrics
 from .scenario import Scenario
-from .simulate import _closed_loop_rk4, check_substeps, run_metrics
-from .trajectory import joint_reference
+from .trajectory import reference_samples
 
 __all__ = ["simulate_batch", "BatchMetrics"]
 
@@ -50,7 +52,7 @@ class BatchMetrics:
         RMS and maximum end-effector distance error over the circle phase (m).
     max_joint_error : ndarray, shape (N,)
         Largest ``|q_des - q|`` over the run and both joints (rad).
-    max_torque : ndarray, shape (N,)
+    peak_torque : ndarray, shape (N,)
         Largest ``|tau|`` (N m).
     saturation : ndarray, shape (N,)
         Fraction of samples with at least one joint at its torque limit.
@@ -65,7 +67,7 @@ class BatchMetrics:
     circle_rms: np.ndarray
     circle_max: np.ndarray
     max_joint_error: np.ndarray
-    max_torque: np.ndarray
+    peak_torque: np.ndarray
     saturation: np.ndarray
     diverged: np.ndarray
 
@@ -119,80 +121,28 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
     if not isinstance(scenario, Scenario):
         raise TypeError(f"simulate_batch() needs a Scenario, not {type(scenario).__name__}; "
                         "start from paper_scenario().")
-    substeps = check_substeps(substeps)
-    kp, ki, kd = _gain_sets(kp=kp, ki=ki, kd=kd)
+    substeps = count("substeps", substeps, maximum=MAX_SUBSTEPS)
+    kp, ki, kd = gain_sets(kp=kp, ki=ki, kd=kd)
 
     t = scenario.times
-    q_des = np.ascontiguousarray(joint_reference(scenario.path, t, scenario.arm, scenario.elbow))
-    xe_d, ye_d = scenario.path.position(t)
-    codes = scenario.pid.codes(scenario.dt)
-    count = kp.shape[0]
-    metrics = {name: np.empty(count) for name in ("circle_rms", "circle_max", "max_joint_error",
-                                                  "max_torque", "saturation")}
-    diverged = np.empty(count, dtype=bool)
-    for first in range(0, count, _CHUNK):
-        sets = slice(first, first + _CHUNK)
-        states, tau, failed_at = _closed_loop_batch(
-            q_des, np.asarray(scenario.initial_state, dtype=float), scenario.arm.coefficients(),
-            kp[sets], ki[sets], kd[sets], scenario.dt, scenario.torque_limit, substeps, *codes)
-        chunk = _metrics(scenario, t, states, q_des, tau, xe_d, ye_d)
-        for name, values in chunk.items():
+    xe_d, ye_d, q_des = reference_samples(scenario.path, t, scenario.arm, scenario.elbow)
+    args = _kernel.pack(scenario, q_des)
+    sets = kp.shape[0]
+    metrics = {field.name: np.empty(sets) for field in fields(RunMetrics)}
+    diverged = np.empty(sets, dtype=bool)
+    for first in range(0, sets, _CHUNK):
+        chunk = slice(first, first + _CHUNK)
+        states, tau, failed_at = _kernel.run_batch(args, kp[chunk], ki[chunk], kd[chunk], substeps)
+        for name, values in asdict(_metrics(scenario, t, states, q_des, tau, xe_d, ye_d)).items():
             values[failed_at >= 0] = math.nan
-            metrics[name][sets] = values
-        diverged[sets] = failed_at >= 0
+            metrics[name][chunk] = values
+        diverged[chunk] = failed_at >= 0
     return BatchMetrics(kp=kp, ki=ki, kd=kd, diverged=diverged, **metrics)
 
 
-def _gain_sets(**gains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Check the three gain arrays and broadcast them to a common shape (N, 2)."""
-    arrays = {}
-    for name, value in gains.items():
-        try:
-            array = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name} must be an array of numbers of shape (N, 2), one row per gain set "
-                             f"and one column per joint; got {value!r}.") from None
-        if array.shape == (2,):
-            array = array[np.newaxis, :]
-        if array.ndim != 2 or array.shape[1] != 2 or array.shape[0] == 0:
-            raise ValueError(f"{name} has shape {array.shape}, which is not allowed: give shape (N, 2) with "
-                             "N >= 1 (one row per gain set, one column per joint), or (2,) for the same "
-                             "pair in every set.")
-        if not np.isfinite(array).all() or (array < 0).any():
-            raise ValueError(f"{name} holds a gain that is negative or not finite, which is not allowed: "
-                             "gains must be finite numbers >= 0.")
-        arrays[name] = array
-    counts = {array.shape[0] for array in arrays.values()} - {1}
-    if len(counts) > 1:
-        shapes = ", ".join(f"{name} {array.shape}" for name, array in arrays.items())
-        raise ValueError(f"the gain arrays disagree on the number of sets N: {shapes}; each must have "
-                         "N rows, or be a single pair used for every set.")
-    count = counts.pop() if counts else 1
-    # Always a fresh, writable, contiguous copy: one array type, so numba compiles the kernel once.
-    return tuple(np.array(np.broadcast_to(arrays[name], (count, 2)), order="C") for name in gains)
-
-
-def _metrics(scenario: Scenario, t, states, q_des, tau, xe_d, ye_d) -> dict[str, np.ndarray]:
+def _metrics(scenario: Scenario, t, states, q_des, tau, xe_d, ye_d) -> RunMetrics:
     """SimulationResult's metrics for a stack of runs: states (m, n, 4), tau (m, n, 2)."""
     q = states[..., :2]
     xe, ye = forward_kinematics(q, scenario.arm)
     with np.errstate(invalid="ignore"):   # diverged runs hold NaN; their metrics are replaced
         return run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)
-
-
-@njit(parallel=True, cache=True)
-def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps,
-                       anti_windup, on_measurement, filter_coefficient, tracking_gain):
-    """The fast engine's loop once per gain set (rows of kp, ki, kd), the sets run in parallel.
-
-    Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,))``.
-    """
-    count, n = kp.shape[0], q_des.shape[0]
-    states = np.empty((count, n, 4))
-    tau = np.empty((count, n, 2))
-    failed_at = np.empty(count, dtype=np.int64)
-    for i in prange(count):
-        states[i], tau[i], failed_at[i] = _closed_loop_rk4(
-            q_des, x0, c, kp[i], ki[i], kd[i], dt, limit, substeps,
-            anti_windup, on_measurement, filter_coefficient, tracking_gain)
-    return states, tau, failed_at
