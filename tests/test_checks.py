@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 from twolink_lib import (PAPER_GAINS, coriolis_matrix, damping_matrix, forward_kinematics, gravity_vector,
                          inverse_kinematics, mass_matrix, paper_scenario, state_derivative)
 from twolink_lib import checks
+from twolink_lib.checks import lesson05
 from twolink_lib.checks import (FAILED, NOT_ATTEMPTED, PASSED, CheckResult, TuningSpec, check_control_loop,
                                 check_forward_kinematics, check_inverse_kinematics, check_kinetic_energy,
                                 check_mass_matrix, check_matlab_acceleration, check_matlab_column,
@@ -425,7 +426,7 @@ def test_one_move_of_the_advice_brings_the_run_closer_to_the_spec(start):
     gains[gain][int(joint) - 1] = float(new)
     after_run = dataclasses.replace(paper_scenario(), kp=gains["Kp"], ki=gains["Ki"], kd=gains["Kd"])
     after = checks.response_metrics(simulate(after_run))
-    assert checks._shortfall(after, checks.TUNING_SPEC) < checks._shortfall(before, checks.TUNING_SPEC)
+    assert lesson05._shortfall(after, checks.TUNING_SPEC) < lesson05._shortfall(before, checks.TUNING_SPEC)
     assert f"with that one change: circle RMS {1e3 * after.circle_rms:.2f} mm" in first
 
 

@@ -1,0 +1,280 @@
+"""Check of exercise 05, PID tuning: the student's gains judged by the closed-loop response.
+
+:func:`check_tuning` simulates the paper's run with the gains, prints every
+metric against the bound of :data:`~twolink_lib.metrics.TUNING_SPEC` and,
+when a bound is missed, which one gain to move and why, found by trying each
+gain moved up and down and read off what the run did.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..closed_loop import SimulationError, SimulationResult, simulate
+from ..dynamics import mass_matrix
+from ..kinematics import jacobian
+from ..metrics import (TUNING_SPEC, ResponseMetrics, TuningSpec, at_torque_limit, circle_phase, format_metrics,
+                       response_metrics)
+from ..scenario import Scenario, paper_scenario
+from ._engine import FAILED, PASSED, CheckResult, not_attempted, quietly, report
+from ._inputs import wrapped
+
+
+def _spec_table(metrics: ResponseMetrics, spec: TuningSpec, limit: float):
+    """Rows ``(name, ok, text)`` comparing each metric with its bound, if it has one."""
+    def row(label, name, scale, unit, digits):
+        value, bound = getattr(metrics, name), getattr(spec, name)
+        ok = not spec.misses(name, value)
+        bound_text = "(not in the spec)" if bound is None else f"(spec <= {scale * bound:.{digits}f} {unit})"
+        verdict = "" if bound is None else "ok" if ok else "too large"
+        # Only the settling time can be infinite: the hand never stays within the band.
+        shown = "never settles" if math.isinf(value) else f"{scale * value:>7.{digits}f} {unit:<3}"
+        return label, ok, f"{shown:<12} {bound_text:<19} {verdict}".rstrip()
+    return [row("circle RMS error", "circle_rms", 1e3, "mm", 2),
+            row("circle max error", "circle_max", 1e3, "mm", 2),
+            row("saturated samples", "saturation", 100.0, "%", 1),
+            row("overshoot at dwell", "overshoot", 1e3, "mm", 2),
+            row(f"settling ({1e3 * spec.settle_band:g} mm)", "settling_time", 1.0, "s", 2),
+            ("peak torque", True, f"{metrics.peak_torque:>7.2f} N m  (limit {limit:g} N m)")]
+
+
+def _joint_diagnosis(result: SimulationResult):
+    """Per joint: hand error it causes on the circle (RMS and at the worst sample), saturation, reversals.
+
+    Joint ``j``'s share of the hand error is ``|J[:, j]| |e_j|``, the distance the
+    hand moves when that joint alone is off by its error.
+    """
+    scenario = result.scenario
+    on_circle = circle_phase(result.t, scenario.path.circle_start)
+    error = wrapped(result.q_des - result.q)[on_circle]   # a joint that spun round is off by less than a turn
+    lever = np.linalg.norm(jacobian(result.q[on_circle], scenario.arm), axis=1)   # (m, 2): |J[:, j]|
+    caused = np.abs(lever * error)
+    hand = np.hypot(result.xe - result.xe_d, result.ye - result.ye_d)[on_circle]
+    worst = int(np.argmax(hand))
+    at_limit = at_torque_limit(result.tau, scenario.torque_limit)
+    # Sign changes of the joint error on the circle: a few per lap is tracking, many is ringing.
+    reversals = np.count_nonzero(np.diff(np.sign(error), axis=0), axis=0)
+    return {"rms": np.sqrt(np.mean(caused**2, axis=0)), "at_worst": caused[worst],
+            "worst_time": float(result.t[on_circle][worst]), "saturated": at_limit.mean(axis=0),
+            "reversals": reversals}
+
+
+def _gain_text(name, values):
+    return f"{name} = ({values[0]:g}, {values[1]:g})"
+
+
+def _shortfall(metrics: ResponseMetrics | None, spec: TuningSpec) -> float:
+    """How far a run is from ``spec``: 0 when it meets every bound, ``inf`` when it diverged.
+
+    Each missed distance or time bound adds the log of value over bound, so
+    halving an error counts the same whatever its size; time at the torque
+    limit adds 0.1 plus log(1 + saturated percentage), so one saturated
+    sample weighs about as much as a circle error 20 % over its bound.
+    """
+    if metrics is None:
+        return math.inf
+    total = 0.0
+    for name in ("circle_rms", "circle_max", "overshoot", "settling_time"):
+        value, bound = getattr(metrics, name), getattr(spec, name)
+        if spec.misses(name, value):
+            total += 10.0 if bound == 0 or math.isinf(value) else math.log(value / bound)
+    if spec.misses("saturation", metrics.saturation):
+        total += 0.1 + math.log1p(100.0 * metrics.saturation)
+    return total
+
+
+def _trial(scenario: Scenario, spec: TuningSpec, term: str, joint: int, factor: float):
+    """Run ``scenario`` with one gain scaled: ``(new scenario, metrics or None if it diverged)``."""
+    gains = list(getattr(scenario, term))
+    gains[joint] *= factor
+    changed = dataclasses.replace(scenario, **{term: tuple(gains)})
+    try:
+        return changed, response_metrics(simulate(changed), spec.settle_band)
+    except SimulationError:
+        return changed, None
+
+
+#: The moves :func:`check_tuning` tries, one gain at a time: halve or double it, or, near the
+#: spec where a big step overshoots the goal, move it by a fifth.
+_MOVES = tuple((term, joint, factor) for term in ("kp", "ki", "kd") for joint in (0, 1)
+               for factor in (0.5, 0.8, 1.25, 2.0))
+_TERM_NAMES = {"kp": "Kp", "ki": "Ki", "kd": "Kd"}
+
+
+def _chatter(result: SimulationResult, joint: int) -> int:
+    """Samples where the joint's torque is at its limit with the opposite sign from the sample before."""
+    tau = result.tau[:, joint]
+    at_limit = at_torque_limit(tau, result.scenario.torque_limit)
+    flips = np.sign(tau[1:]) * np.sign(tau[:-1]) < 0
+    return int(np.count_nonzero(at_limit[1:] & flips))
+
+
+def _why(result: SimulationResult, metrics: ResponseMetrics, term: str, j: int, factor: float) -> str:
+    """Why moving gain ``term`` of joint ``j`` by ``factor`` helps, from what the run did."""
+    s = result.scenario
+    d = _joint_diagnosis(result)
+    saturated = int(round(d["saturated"][j] * s.n_samples))
+    if term == "kd" and factor < 1:
+        inverse = np.linalg.inv(mass_matrix(result.q, s.arm))               # (n, 2, 2)
+        bound = float((1.0 / inverse[:, j, j]).min() / s.dt)
+        if saturated > 3 or _chatter(result, j) > 1:
+            return (f"joint {j + 1} chatters: its torque is at the limit in {saturated} samples, flipping sign "
+                    f"{_chatter(result, j)} times. The D term differentiates samples, and Kd = {s.kd[j]:g} is "
+                    f"{'above' if s.kd[j] > bound else 'close to'} what this joint tolerates, its effective inertia "
+                    f"over dt, {bound:.2f} N m s/rad at its lightest: one sample's kick changes the speed so much "
+                    "that the next difference kicks back harder.")
+        return (f"joint {j + 1} hits its torque limit in {saturated} sample(s) at the start: the D term multiplies "
+                f"the change of error by Kd/dt = {s.kd[j] / s.dt:g}, and the error jumps where the arm leaves its "
+                "stretched start pose.")
+    if term == "ki" and factor < 1:
+        return (f"the I term of joint {j + 1} is too strong: with Ki = {s.ki[j]:g} the integral keeps pushing long "
+                f"after the error changes sign, so the joint overshoots and swings (its error changes sign "
+                f"{d['reversals'][j]} times on the circle) and winds up while the torque is clipped "
+                f"({100 * d['saturated'][j]:.1f} % of the samples at the limit; "
+                + ("this PID has no anti-windup)." if s.pid.anti_windup == "none"
+                   else f"even with {s.pid.anti_windup} anti-windup)."))
+    if term == "kp" and factor < 1:
+        return (f"Kp = {s.kp[j]:g} on joint {j + 1} asks for more torque than the motor has for errors this large "
+                f"({100 * d['saturated'][j]:.1f} % of the samples at the limit), or stiffens the loop past what its "
+                "damping holds.")
+    if term == "kd":
+        return (f"joint {j + 1} rings: its error changes sign {d['reversals'][j]} times on the circle, so its loop "
+                f"has too little damping for its gains (Kp = {s.kp[j]:g}, Ki = {s.ki[j]:g}, Kd = {s.kd[j]:g}).")
+    if term == "ki":
+        return (f"on the circle the hand lags its reference; joint {j + 1} causes {1e3 * d['rms'][j]:.2f} mm RMS of "
+                f"the error (joint {2 - j}: {1e3 * d['rms'][1 - j]:.2f} mm). The circle keeps changing the torque "
+                f"gravity needs, and with Ki = {s.ki[j]:g} the integral builds it up too slowly, so a proportional "
+                "error has to supply it.")
+    return (f"the largest miss, {1e3 * metrics.circle_max:.2f} mm, comes at t = {d['worst_time']:.2f} s; joint {j + 1} "
+            f"causes {1e3 * d['at_worst'][j]:.2f} mm of it. A stiffer joint follows a sudden change sooner.")
+
+
+def _tuning_advice(scenario: Scenario, result: SimulationResult | None, metrics: ResponseMetrics | None,
+                   spec: TuningSpec) -> list[str]:
+    """Which gain to move and why: the one move of a single gain that brings the run closest to ``spec``.
+
+    Every gain is tried halved, doubled and moved by a fifth (two dozen fast runs), so the advice
+    weighs all the gains against each other, and against divergence, rather
+    than blaming the term that looks largest.
+    """
+    before = _shortfall(metrics, spec)
+    trials = [(_shortfall(m, spec), move, changed, m)
+              for move in _MOVES for changed, m in [_trial(scenario, spec, *move)]]
+    score, (term, j, factor), changed, after = min(trials, key=lambda trial: trial[0])
+    if metrics is None and math.isinf(score):
+        return ["the loop went unstable, which a sampled PID does when its gains are too high for dt, and no "
+                "single gain halved fixes it: go back to gains that ran and raise one at a time, by less; large "
+                "Kd and Ki are the usual culprits."]
+    if not score < before:
+        return ["no single gain, halved, doubled or moved by a fifth, brings this run closer to the spec: each "
+                "such move makes another bound worse by more than it helps. Move two gains together (for example "
+                "less Kd on the joint at its limit with more Kp or Ki on it), or accept that this spec is at the "
+                "edge of what these gains can do."]
+    name = _TERM_NAMES[term]
+    verb = "Lower" if factor < 1 else "Raise"
+    move = (f"{verb} {name} on joint {j + 1} (now {getattr(scenario, term)[j]:g}; try "
+            f"{getattr(changed, term)[j]:g}).")
+    on_circle = metrics is not None and (spec.misses("circle_rms", metrics.circle_rms)
+                                         or spec.misses("circle_max", metrics.circle_max)
+                                         or spec.misses("saturation", metrics.saturation))
+    if result is None:
+        why = "with these gains the loop diverges; a sampled PID does when a gain is too high for dt."
+    elif on_circle:
+        why = _why(result, metrics, term, j, factor)
+    elif spec.misses("overshoot", metrics.overshoot):
+        why = (f"the hand shoots {1e3 * metrics.overshoot:.2f} mm past the dwell point: the error integrated along "
+               "the line keeps pushing after the reference stops.")
+    else:
+        why = "the hand creeps towards the dwell point, too slowly for the settling bound."
+    return [f"{why} {move}",
+            f"{format_metrics(metrics, 'brief')} now; with that one change: {format_metrics(after, 'brief')}."]
+
+
+def _resolve_gains(gains):
+    """``(kp, ki, kd)`` from a function returning them, or from the gains themselves."""
+    value = gains() if callable(gains) else gains
+    if isinstance(value, dict):
+        return value["kp"], value["ki"], value["kd"]
+    kp, ki, kd = value
+    return kp, ki, kd
+
+
+def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | None = None) -> CheckResult:
+    """Simulate the paper's run with the student's gains and judge it against ``spec``.
+
+    Runs :func:`~twolink_lib.simulate` (the fast engine, about 1 ms) on
+    ``scenario`` (default :func:`~twolink_lib.paper_scenario`) with the gains,
+    prints every metric of :func:`response_metrics` against its bound and,
+    when a bound is missed, which gain to move and why. The move is found by
+    trying every gain halved, doubled and moved by a fifth (two dozen more runs), keeping the
+    one change that brings the run closest to the spec, so that all gains,
+    divergence and saturation are weighed together; the reason is read off the
+    run: chatter (a Kd above the joint's effective inertia over dt), the kick
+    at the stretched start, an I term that makes the joint swing and wind up,
+    a P term asking for more torque than the motor has, ringing, a lagging
+    circle or a late miss. The metrics with that one change are printed too.
+
+    Parameters
+    ----------
+    gains : callable or tuple
+        A function of no arguments returning ``(kp, ki, kd)``, or that tuple
+        itself; each of ``kp, ki, kd`` is one value per joint (a dict with
+        keys "kp", "ki", "kd" works too).
+    spec : TuningSpec
+    scenario : Scenario, optional
+        What to run; its gains are replaced.
+
+    Returns
+    -------
+    CheckResult
+
+    Examples
+    --------
+    >>> result = check_tuning(((20, 20), (40, 40), (2, 0.1)))   # the paper's gains miss the spec
+    tuning: not yet right. Kp = (20, 20), Ki = (40, 40), Kd = (2, 0.1) on the paper's run:
+      circle RMS error:      2.76 mm   (spec <= 1.50 mm)   too large
+      circle max error:      4.70 mm   (spec <= 4.00 mm)   too large
+      saturated samples:      0.1 %    (spec <= 0.0 %)     too large
+      overshoot at dwell:    2.93 mm   (not in the spec)
+      settling (1 mm):       0.25 s    (not in the spec)
+      peak torque:          10.00 N m  (limit 10 N m)
+      what to move:       on the circle the hand lags its reference; joint 1 causes 2.17 mm RMS of the
+                          error (joint 2: 1.02 mm). The circle keeps changing the torque gravity needs,
+                          and with Ki = 40 the integral builds it up too slowly, so a proportional error
+                          has to supply it. Raise Ki on joint 1 (now 40; try 80).
+      trying it:          circle RMS 2.76 mm, max 4.70 mm, 0.1 % saturated now; with that one change:
+                          circle RMS 1.99 mm, max 3.17 mm, 0.1 % saturated.
+    """
+    task = "tuning"
+    base = scenario if scenario is not None else paper_scenario()
+    try:
+        kp, ki, kd = quietly(_resolve_gains, (gains,))
+    except NotImplementedError:
+        return not_attempted(task, getattr(gains, "__name__", "the gains function"))
+    except Exception as error:
+        return report(task, FAILED, f"could not read the gains: {type(error).__name__}: {error}",
+                       [("likely cause", "return three pairs, one value per joint: "
+                                         "`return (20, 20), (40, 40), (2, 0.1)` for Kp, Ki and Kd.")])
+    try:
+        run = dataclasses.replace(base, kp=kp, ki=ki, kd=kd)
+    except ValueError as error:
+        return report(task, FAILED, f"these gains cannot be used: {error}")
+    where = "the paper's run" if scenario is None else "your scenario"
+    heading = f"{_gain_text('Kp', run.kp)}, {_gain_text('Ki', run.ki)}, {_gain_text('Kd', run.kd)} on {where}"
+    try:
+        result = simulate(run)
+    except SimulationError as error:
+        advice = _tuning_advice(run, None, None, spec)
+        return report(task, FAILED, f"{heading}: {error}",
+                       [("what to move", advice[0]), *[("trying it", text) for text in advice[1:]]])
+    metrics = response_metrics(result, spec.settle_band)
+    rows = _spec_table(metrics, spec, run.torque_limit)
+    details = [(name, text) for name, _, text in rows]
+    if all(ok for _, ok, _ in rows):
+        return report(task, PASSED, f"{heading} meets every bound of the spec:", details)
+    advice = _tuning_advice(run, result, metrics, spec)
+    details += [("what to move", advice[0]), *[("trying it", text) for text in advice[1:]]]
+    return report(task, FAILED, f"{heading}:", details)
