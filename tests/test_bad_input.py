@@ -2,7 +2,7 @@
 
 A student who mistypes a parameter should read, in one line, which value was
 rejected and what the library accepts, never a bare numpy error, a NaN in a
-plot or a traceback from the command line. Each test here feeds one kind of
+plot or a traceback (the command line has its own in test_cli.py). Each test here feeds one kind of
 bad input and checks the exception type *and* the message's content.
 
 The last part checks the opposite: inputs that are unusual but valid (the
@@ -13,19 +13,36 @@ import dataclasses
 import importlib
 import math
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from twolink_lib import (PAPER_ARM, PID, ArmParams, LineDwellCircle, PIDOptions, Scenario, SimulationError,
-                         UnreachableTargetError, coriolis_matrix, energy, forward_kinematics, gravity_vector,
-                         inverse_kinematics, is_reachable, jacobian, joint_acceleration, joint_reference,
-                         mass_matrix, paper_scenario, simulate, state_derivative)
+from twolink_lib import (
+    PAPER_ARM,
+    PID,
+    ArmParams,
+    LineDwellCircle,
+    PIDOptions,
+    SimulationError,
+    UnreachableTargetError,
+    coriolis_matrix,
+    energy,
+    forward_kinematics,
+    gravity_vector,
+    inverse_kinematics,
+    is_reachable,
+    jacobian,
+    joint_acceleration,
+    joint_reference,
+    mass_matrix,
+    paper_scenario,
+    simulate,
+    state_derivative,
+)
 from twolink_lib.urdf import to_urdf
 
-simulate_module = importlib.import_module("twolink_lib.simulate")
+closed_loop_module = importlib.import_module("twolink_lib.closed_loop")
+kernel_module = importlib.import_module("twolink_lib._kernel")
 
 #: A long first link: the reachable set is the annulus 0.2 m <= r <= 0.4 m, with a hole.
 HOLED_ARM = ArmParams(L1=0.3, L2=0.1, r1=0.15, r2=0.05, m1=1.0, m2=0.5)
@@ -191,7 +208,7 @@ def test_unknown_engine_and_bad_substeps_are_named():
     with pytest.raises(ValueError, match="engine = 'slow' is not allowed: choose 'fast' or 'reference'"):
         simulate(paper_scenario(), engine="slow")
     for substeps in (0, 2.5):
-        with pytest.raises(ValueError, match=f"substeps = {substeps!r} is not allowed: it must be a whole number >= 1"):
+        with pytest.raises(ValueError, match=f"substeps = {substeps!r} is not allowed: it must be a whole number from 1 to 4096"):
             simulate(paper_scenario(), substeps=substeps)
 
 
@@ -222,8 +239,8 @@ def test_path_leaving_the_workspace_is_caught_before_simulating(monkeypatch, eng
     def must_not_run(*args, **kwargs):
         raise AssertionError("the simulation started although the path leaves the workspace")
 
-    monkeypatch.setattr(simulate_module, "_run_fast", must_not_run)
-    monkeypatch.setattr(simulate_module, "_run_reference", must_not_run)
+    monkeypatch.setattr(kernel_module, "run", must_not_run)
+    monkeypatch.setattr(closed_loop_module, "_run_reference", must_not_run)
     scenario = replace(paper_scenario(), path=path)
     with pytest.raises(UnreachableTargetError) as caught:
         simulate(scenario, engine=engine)
@@ -327,48 +344,3 @@ def test_singular_configurations_give_finite_model_quantities(theta2, arm):
 def test_the_paper_start_is_singular_but_the_run_is_finite():
     result = simulate(paper_scenario())
     assert np.isfinite(result.q).all() and np.isfinite(result.q_des).all() and np.isfinite(result.tau).all()
-
-
-# --- the command line -----------------------------------------------------------------------
-
-def run_cli(*arguments, cwd):
-    return subprocess.run([sys.executable, "-m", "twolink_lib", *arguments], cwd=cwd, capture_output=True,
-                          text=True, timeout=120)
-
-
-CLI_CASES = {
-    "unknown-scenario": (["simulate", "--scenario", "nope", "--csv", "out.csv"], ["--scenario", "'nope'", "'paper'"]),
-    "unknown-engine": (["simulate", "--engine", "slow", "--csv", "out.csv"], ["--engine", "'slow'", "'fast'"]),
-    "csv-folder-missing": (["simulate", "--csv", "no/such/folder/out.csv"], ["--csv", "does not exist"]),
-    "csv-is-a-folder": (["simulate", "--csv", "."], ["cannot write", "Is a directory"]),
-    "missing-csv": (["simulate"], ["required", "--csv"]),
-    "bad-flag": (["simulate", "--csv", "out.csv", "--bogus"], ["unrecognized", "--bogus"]),
-    "no-command": ([], ["required", "command"]),
-}
-
-
-@pytest.mark.parametrize("case", CLI_CASES)
-def test_cli_bad_arguments_exit_2_with_one_line(tmp_path, case):
-    arguments, fragments = CLI_CASES[case]
-    completed = run_cli(*arguments, cwd=tmp_path)
-    assert completed.returncode == 2, completed
-    assert "Traceback" not in completed.stderr
-    lines = completed.stderr.strip().splitlines()
-    assert len(lines) == 1, completed.stderr
-    for fragment in fragments:
-        assert fragment in lines[0]
-    assert not (tmp_path / "out.csv").exists()
-
-
-def test_cli_plot_with_an_unknown_image_format_exits_2_with_one_line(tmp_path):
-    completed = run_cli("simulate", "--csv", "out.csv", "--plot", "figure.txt", cwd=tmp_path)
-    assert completed.returncode == 2 and "Traceback" not in completed.stderr
-    assert len(completed.stderr.strip().splitlines()) == 1
-
-
-def test_cli_good_arguments_succeed(tmp_path):
-    """The control case: the same command with valid arguments exits 0 and writes every sample."""
-    completed = run_cli("simulate", "--scenario", "paper", "--csv", "out.csv", cwd=tmp_path)
-    assert completed.returncode == 0, completed.stderr
-    assert completed.stderr == ""
-    assert len((tmp_path / "out.csv").read_text().splitlines()) == paper_scenario().n_samples + 1

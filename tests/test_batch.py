@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from twolink_lib import PIDOptions, SimulationError, paper_scenario, simulate
-from twolink_lib.sweep import _CHUNK, _closed_loop_batch, simulate_batch
+from twolink_lib._kernel import _closed_loop_batch
+from twolink_lib.batch import _CHUNK, simulate_batch
 
-METRICS = ("circle_rms", "circle_max", "max_joint_error", "max_torque", "saturation")
+METRICS = ("circle_rms", "circle_max", "max_joint_error", "peak_torque", "saturation")
 
 # (kp, ki, kd): the paper's, a chattering set that saturates most of the time (Kd2 far above the
 # 0.1 that joint 2's small inertia allows at dt = 0.01 s), a soft PD, and an integral-heavy set.
@@ -54,7 +55,7 @@ def test_other_timing_and_limit_agree():
     for row, (kp, ki, kd) in enumerate(GAIN_SETS[:2]):
         single = simulate(dataclasses.replace(scenario, kp=kp, ki=ki, kd=kd), substeps=4)
         assert batch.circle_rms[row] == pytest.approx(single.circle_rms, rel=1e-9)
-        assert batch.max_torque[row] == pytest.approx(4.0)
+        assert batch.peak_torque[row] == pytest.approx(4.0)
 
 
 def test_paper_gains_give_the_paper_metrics():
@@ -98,9 +99,9 @@ def test_a_single_pair_is_used_for_every_set():
     ({"kp": np.ones((3, 3))}, r"kp has shape \(3, 3\)"),
     ({"kp": np.ones(3)}, r"kp has shape \(3,\)"),
     ({"kd": np.ones((0, 2))}, r"kd has shape \(0, 2\)"),
-    ({"ki": [[1.0, -1.0]]}, "ki holds a gain that is negative or not finite"),
-    ({"kp": [[1.0, math.nan]]}, "kp holds a gain that is negative or not finite"),
-    ({"kp": [["a", 1]]}, "kp must be an array of numbers"),
+    ({"ki": [[1.0, -1.0]]}, "ki holds a gain that is negative"),
+    ({"kp": [[1.0, math.nan]]}, r"kp = \[\[1.0, nan\]\] is not allowed: it must hold finite numbers >= 0"),
+    ({"kp": [["a", 1]]}, "kp = .* is not allowed: it must hold finite numbers >= 0, one row per gain set and one column per joint, not str"),
     ({"kp": np.ones((3, 2)), "kd": np.ones((4, 2))}, r"disagree on the number of sets N: kp \(3, 2\)"),
 ])
 def test_bad_gains_are_refused(gains, message):

@@ -16,9 +16,18 @@ import statistics
 from pathlib import Path
 
 import pytest
-
-from browser_support import (CHROMIUM, CHROMIUM_FLAGS, REDRAW_PROBE, baseline_notebook, block_other_hosts,
-                             canvas_picture, press_and_time_redraw, run_all_cells, start_lab, start_voila)
+from browser_support import (
+    CHROMIUM,
+    CHROMIUM_FLAGS,
+    REDRAW_PROBE,
+    baseline_notebook,
+    block_other_hosts,
+    canvas_picture,
+    press_and_time_redraw,
+    run_all_cells,
+    start_lab,
+    start_voila,
+)
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 

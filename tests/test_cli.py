@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+from twolink_lib import paper_scenario
 from twolink_lib.cli import CSV_COLUMNS, main
 
 
@@ -48,3 +49,51 @@ def test_bad_arguments_exit_2_with_one_line(tmp_path, arguments, message):
     assert completed.returncode == 2
     assert message in completed.stderr
     assert completed.stderr.count("\n") == 1 and "Traceback" not in completed.stderr
+
+
+CLI_CASES = {
+    "unknown-scenario": (["simulate", "--scenario", "nope", "--csv", "out.csv"], ["--scenario", "'nope'", "'paper'"]),
+    "unknown-engine": (["simulate", "--engine", "slow", "--csv", "out.csv"], ["--engine", "'slow'", "'fast'"]),
+    "csv-folder-missing": (["simulate", "--csv", "no/such/folder/out.csv"], ["--csv", "does not exist"]),
+    "csv-is-a-folder": (["simulate", "--csv", "."], ["cannot write", "Is a directory"]),
+    "missing-csv": (["simulate"], ["required", "--csv"]),
+    "bad-flag": (["simulate", "--csv", "out.csv", "--bogus"], ["unrecognized", "--bogus"]),
+    "no-command": ([], ["required", "command"]),
+}
+
+
+@pytest.mark.parametrize("case", CLI_CASES)
+def test_cli_bad_arguments_exit_2_with_one_line(tmp_path, case):
+    arguments, fragments = CLI_CASES[case]
+    completed = run(*arguments, cwd=tmp_path)
+    assert completed.returncode == 2, completed
+    assert "Traceback" not in completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1, completed.stderr
+    for fragment in fragments:
+        assert fragment in lines[0]
+    assert not (tmp_path / "out.csv").exists()
+
+
+def test_cli_plot_with_an_unknown_image_format_exits_2_with_one_line(tmp_path):
+    completed = run("simulate", "--csv", "out.csv", "--plot", "figure.txt", cwd=tmp_path)
+    assert completed.returncode == 2 and "Traceback" not in completed.stderr
+    assert len(completed.stderr.strip().splitlines()) == 1
+
+
+def test_cli_good_arguments_succeed(tmp_path):
+    """The control case: the same command with valid arguments exits 0 and writes every sample."""
+    completed = run("simulate", "--scenario", "paper", "--csv", "out.csv", cwd=tmp_path)
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stderr == ""
+    assert len((tmp_path / "out.csv").read_text().splitlines()) == paper_scenario().n_samples + 1
+
+
+def test_cli_leaves_the_callers_backend_alone(tmp_path):
+    import matplotlib
+
+    from twolink_lib.cli import main
+
+    before = matplotlib.get_backend()
+    assert main(["simulate", "--csv", str(tmp_path / "c.csv"), "--plot", str(tmp_path / "c.png")]) == 0
+    assert matplotlib.get_backend() == before

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from twolink_lib import PIDOptions, Scenario, SimulationError, paper_scenario, simulate
+from twolink_lib import PIDOptions, SimulationError, paper_scenario, simulate
 
 
 def test_paper_scenario_reproduces_published_metrics(paper_result):
@@ -20,7 +20,7 @@ def test_paper_scenario_reproduces_published_metrics(paper_result):
     saturated = np.abs(paper_result.tau) >= 10.0
     assert saturated.sum() == 1 and saturated[1, 0]
     assert paper_result.saturation == pytest.approx(1 / 1001)
-    assert paper_result.max_torque == pytest.approx(10.0)
+    assert paper_result.peak_torque == pytest.approx(10.0)
 
 
 def test_result_layout(paper_result):
@@ -92,21 +92,6 @@ def test_bad_engine_and_substeps():
         simulate({"dt": 0.01})
 
 
-def test_scenario_validation():
-    with pytest.raises(ValueError, match="dt = 0.0 is not allowed"):
-        Scenario(dt=0.0)
-    with pytest.raises(ValueError, match="t_final = -1.0 is not allowed"):
-        Scenario(t_final=-1.0)
-    with pytest.raises(ValueError, match="whole number of samples"):
-        Scenario(t_final=1.005, dt=0.01)
-    with pytest.raises(ValueError, match="gains must be finite numbers >= 0"):
-        Scenario(kp=(20.0, -1.0))
-    with pytest.raises(ValueError, match="elbow"):
-        Scenario(elbow="left")
-    assert Scenario(kp=5).kp == (5.0, 5.0)
-    assert dataclasses.replace(paper_scenario(), dt=0.005).n_samples == 2001
-
-
 def test_same_code_runs_without_the_compiler():
     """NUMBA_DISABLE_JIT=1 runs the kernel as plain Python: the result must not change."""
     script = ("import json, dataclasses; from twolink_lib import simulate, paper_scenario;"
@@ -146,15 +131,6 @@ def test_an_edit_to_the_control_law_reaches_the_cached_kernel(tmp_path):
     assert first_torque() == 0.5
 
 
-def test_more_bad_scenarios_are_named():
-    with pytest.raises(ValueError, match="initial_state = 0.0 is not allowed: it must hold four numbers"):
-        Scenario(initial_state=0.0)
-    with pytest.raises(ValueError, match="too many: at most 10,000,000"):
-        Scenario(dt=1e-12)
-    with pytest.raises(ValueError, match="Scenario.dt = '0.01' is not allowed: it must be a real number"):
-        Scenario(dt="0.01")
-
-
 def test_results_compare_by_identity_not_by_arrays(paper_result):
     assert paper_result == paper_result and paper_result != simulate(paper_scenario())
 
@@ -169,11 +145,3 @@ def test_bad_solver_options_and_initial_state():
         simulate(spinning)
 
 
-def test_cli_leaves_the_callers_backend_alone(tmp_path):
-    import matplotlib
-
-    from twolink_lib.cli import main
-
-    before = matplotlib.get_backend()
-    assert main(["simulate", "--csv", str(tmp_path / "c.csv"), "--plot", str(tmp_path / "c.png")]) == 0
-    assert matplotlib.get_backend() == before

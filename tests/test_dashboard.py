@@ -12,8 +12,17 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from twolink_lib import PIDOptions, paper_scenario, simulate
-from twolink_lib.dashboard import (DEFAULT_VALUES, GAIN_RANGES, PRESETS, SAMPLE_TIMES, T_FINAL,
-                                   TORQUE_LIMIT_RANGE, DashboardFigure, run_dashboard_model, scenario_from_values)
+from twolink_lib.dashboard import (
+    DEFAULT_VALUES,
+    GAIN_RANGES,
+    PRESETS,
+    SAMPLE_TIMES,
+    T_FINAL,
+    TORQUE_LIMIT_RANGE,
+    DashboardFigure,
+    run_dashboard_model,
+    scenario_from_values,
+)
 
 # No torque limit and Kd2 far above what joint 2's small inertia allows: blows up at t = 0.32 s.
 DIVERGING = {**DEFAULT_VALUES, "torque_limit": math.inf, "kd2": 2.0}
@@ -256,7 +265,7 @@ def test_a_figure_needs_a_good_run_to_start_from():
 # --- the package and the widgets ---------------------------------------------------------------
 
 def test_importing_the_library_pulls_in_no_notebook_machinery_and_sets_no_backend():
-    code = ("import sys, matplotlib, twolink_lib, twolink_lib.dashboard, twolink_lib.sweep\n"
+    code = ("import sys, matplotlib, twolink_lib, twolink_lib.dashboard, twolink_lib.batch\n"
             "loaded = [m for m in ('ipywidgets', 'ipympl', 'IPython') if m in sys.modules]\n"
             "print(loaded, matplotlib.rcParams._get_backend_or_none())")
     environment = {name: value for name, value in os.environ.items() if name != "MPLBACKEND"}
@@ -266,8 +275,9 @@ def test_importing_the_library_pulls_in_no_notebook_machinery_and_sets_no_backen
 
 
 def test_the_widgets_refuse_a_backend_other_than_ipympl():
-    from twolink_lib.dashboard import TuningDashboard
     import matplotlib.pyplot as plt
+
+    from twolink_lib.dashboard import TuningDashboard
 
     assert "ipympl" not in plt.get_backend()
     with pytest.raises(RuntimeError, match="run `%matplotlib widget`"):

@@ -5,15 +5,23 @@ import math
 import numpy as np
 import pytest
 
-from twolink_lib import (coriolis_matrix, damping_matrix, energy, gravity_vector, joint_acceleration,
-                         mass_matrix, state_derivative)
+from twolink_lib import (
+    coriolis_matrix,
+    damping_matrix,
+    energy,
+    gravity_vector,
+    joint_acceleration,
+    mass_matrix,
+    state_derivative,
+)
 from twolink_lib.dynamics import acceleration_terms
 
 
 def test_mass_matrix_hand_values(paper_arm):
     # q2 = pi/2: the coupling term m2 L1 r2 cos(q2) vanishes.
-    I, m, L, r = 0.5 * 0.25**2 / 12, 0.5, 0.25, 0.125
-    expected = np.array([[2 * I + m * r**2 + m * (L**2 + r**2), I + m * r**2], [I + m * r**2, I + m * r**2]])
+    inertia, m, L, r = 0.5 * 0.25**2 / 12, 0.5, 0.25, 0.125
+    expected = np.array([[2 * inertia + m * r**2 + m * (L**2 + r**2), inertia + m * r**2],
+                         [inertia + m * r**2, inertia + m * r**2]])
     assert np.allclose(mass_matrix([0.3, math.pi / 2], paper_arm), expected, rtol=1e-12)
 
 

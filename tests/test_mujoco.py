@@ -19,9 +19,20 @@ import dataclasses
 import numpy as np
 import pytest
 
-from twolink_lib import (PAPER_ARM, PID, ArmParams, coriolis_matrix, forward_kinematics, gravity_vector,
-                         joint_reference, mass_matrix, paper_scenario, simulate, state_derivative)
-from twolink_lib.simulate import circle_errors
+from twolink_lib import (
+    PAPER_ARM,
+    PID,
+    ArmParams,
+    coriolis_matrix,
+    forward_kinematics,
+    gravity_vector,
+    joint_reference,
+    mass_matrix,
+    paper_scenario,
+    simulate,
+    state_derivative,
+)
+from twolink_lib.metrics import circle_errors
 from twolink_lib.urdf import to_urdf
 
 mujoco = pytest.importorskip("mujoco", reason="mujoco is not installed: the independent-engine check is skipped")

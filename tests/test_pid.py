@@ -85,7 +85,7 @@ def test_reset_forgets_history():
     (dict(kp=[-1, 1]), "gains must be finite numbers >= 0"),
     (dict(ki=[math.nan, 1]), "gains must be finite numbers >= 0"),
     (dict(kd=[1, 1, 1]), "one value per joint"),
-    (dict(dt=0.0), "sample time must be a finite number > 0"),
+    (dict(dt=0.0), "dt = 0.0 is not allowed: it must be a sample time, a finite number > 0"),
     (dict(limit=-5), "must be > 0"),
 ])
 def test_bad_construction(kwargs, match):

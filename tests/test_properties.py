@@ -17,9 +17,23 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twolink_lib import (PAPER_ARM, PAPER_PATH, PID, ArmParams, PIDOptions, coriolis_matrix, damping_matrix,
-                         energy, forward_kinematics, gravity_vector, inverse_kinematics, jacobian,
-                         joint_reference, mass_matrix, state_derivative)
+from twolink_lib import (
+    PAPER_ARM,
+    PAPER_PATH,
+    PID,
+    ArmParams,
+    PIDOptions,
+    coriolis_matrix,
+    damping_matrix,
+    energy,
+    forward_kinematics,
+    gravity_vector,
+    inverse_kinematics,
+    jacobian,
+    joint_reference,
+    mass_matrix,
+    state_derivative,
+)
 from twolink_lib.pid import ANTI_WINDUP_MODES, DERIVATIVE_MODES
 
 settings.register_profile("twolink-properties", derandomize=True, database=None, deadline=None,

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from twolink_lib import joint_reference, paper_scenario, simulate
+from twolink_lib.arm import COEFFICIENT_NAMES
 
 GOAL_SPEEDUP = 50.0          # default engine vs the paper-style loop
 GOAL_ACCURACY = 1e-6         # rad, default engine vs a tight reference
@@ -137,19 +138,19 @@ def paper_style_loop(scenario):
 C_LOOP = textwrap.dedent("""
     #include <math.h>
 
-    /* c = (L1, L2, r1, r2, m1, m2, b1, b2, g, I1, I2), like ArmParams.coefficients(). */
+    /* c is ArmParams.coefficients(); the C_* indices are defined above from twolink_lib.arm. */
     static void acceleration(const double *c, double q1, double q2, double w1, double w2,
                              double u1, double u2, double *a1, double *a2)
     {
-        double coupling = c[5] * c[0] * c[3] * cos(q2);
-        double m22 = c[10] + c[5] * c[3] * c[3];
+        double coupling = c[C_M2] * c[C_L1] * c[C_R2] * cos(q2);
+        double m22 = c[C_I2] + c[C_M2] * c[C_R2] * c[C_R2];
         double m12 = m22 + coupling;
-        double m11 = c[9] + c[4] * c[2] * c[2] + c[5] * c[0] * c[0] + m22 + 2.0 * coupling;
-        double h = c[5] * c[0] * c[3] * sin(q2);
-        double g2 = c[5] * c[3] * c[8] * cos(q1 + q2);
-        double g1 = (c[4] * c[2] + c[5] * c[0]) * c[8] * cos(q1) + g2;
-        double rhs1 = u1 - (-h * w2 * w1 + -h * (w1 + w2) * w2) - g1 - c[6] * w1;
-        double rhs2 = u2 - (h * w1 * w1 + 0.0 * h * w2) - g2 - c[7] * w2;
+        double m11 = c[C_I1] + c[C_M1] * c[C_R1] * c[C_R1] + c[C_M2] * c[C_L1] * c[C_L1] + m22 + 2.0 * coupling;
+        double h = c[C_M2] * c[C_L1] * c[C_R2] * sin(q2);
+        double g2 = c[C_M2] * c[C_R2] * c[C_G] * cos(q1 + q2);
+        double g1 = (c[C_M1] * c[C_R1] + c[C_M2] * c[C_L1]) * c[C_G] * cos(q1) + g2;
+        double rhs1 = u1 - (-h * w2 * w1 + -h * (w1 + w2) * w2) - g1 - c[C_B1] * w1;
+        double rhs2 = u2 - (h * w1 * w1 + 0.0 * h * w2) - g2 - c[C_B2] * w2;
         double det = m11 * m22 - m12 * m12;
         *a1 = (m22 * rhs1 - m12 * rhs2) / det;
         *a2 = (m11 * rhs2 - m12 * rhs1) / det;
@@ -200,7 +201,9 @@ def compiled_c_loop(scenario, folder: Path):
     if compiler is None:
         return None
     source, library = folder / "closed_loop.c", folder / "closed_loop.so"
-    source.write_text(C_LOOP)
+    # The coefficient indices come from the library, so the C code reads the arm as the kernel does.
+    indices = "".join(f"#define C_{name.upper()} {index}\n" for index, name in enumerate(COEFFICIENT_NAMES))
+    source.write_text(indices + C_LOOP)
     subprocess.run([compiler, "-O2", "-shared", "-fPIC", "-o", str(library), str(source), "-lm"], check=True)
     function = ctypes.CDLL(str(library)).closed_loop
     pointer = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
@@ -222,10 +225,10 @@ def compiled_c_loop(scenario, folder: Path):
 
 def compiled_kernel(scenario):
     """The fast engine's loop alone, without the reference and metrics around it, to compare with C."""
-    from twolink_lib.simulate import _run_fast  # private on purpose: only the loop, as the C code does
+    from twolink_lib import _kernel  # the loop alone, as the C code is
 
-    q_des = joint_reference(scenario.path, scenario.times, scenario.arm, scenario.elbow)
-    return lambda: _run_fast(scenario, q_des, 8)
+    args = _kernel.pack(scenario, joint_reference(scenario.path, scenario.times, scenario.arm, scenario.elbow))
+    return lambda: _kernel.run(args, 8)
 
 
 PLAIN_PYTHON_RUN = textwrap.dedent("""
@@ -263,7 +266,7 @@ def bench_engines() -> None:
     tight = simulate(scenario, engine="reference", rtol=1e-12, atol=1e-12).q
     fast_error = float(np.abs(simulate(scenario).q - tight).max())
     paper_error = float(np.abs(paper_style_loop(scenario) - tight).max())
-    print(f"    max |q - q_tight| (tight: reference engine, rtol = atol = 1e-12)")
+    print("    max |q - q_tight| (tight: reference engine, rtol = atol = 1e-12)")
     print(f"      fast engine (RK4, 8 substeps)  {fast_error:9.1e} rad  (goal <= {GOAL_ACCURACY:.0e})  "
           f"{verdict('accuracy', fast_error <= GOAL_ACCURACY)}")
     print(f"      paper-style loop (RK45 default tolerances) {paper_error:9.1e} rad  (for information)")
@@ -287,7 +290,7 @@ def bench_engines() -> None:
 
 
 def bench_batch() -> None:
-    from twolink_lib.sweep import simulate_batch
+    from twolink_lib import simulate_batch
 
     scenario = paper_scenario()
     # A 10 x 10 x 10 grid: Kp and Ki on both joints, Kd on joint 1 (joint 2 keeps the paper's 0.1).

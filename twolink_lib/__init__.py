@@ -19,13 +19,20 @@ max |torque|: 10.00 N m, saturated samples: 0.1 %
 """
 
 from .arm import PAPER_ARM, ArmParams
-from .dynamics import (coriolis_matrix, damping_matrix, energy, gravity_vector, joint_acceleration,
-                       mass_matrix, state_derivative)
+from .batch import BatchMetrics, simulate_batch
+from .closed_loop import SimulationError, SimulationResult, simulate
+from .dynamics import (
+                       coriolis_matrix,
+                       damping_matrix,
+                       energy,
+                       gravity_vector,
+                       joint_acceleration,
+                       mass_matrix,
+                       state_derivative,
+)
 from .kinematics import UnreachableTargetError, forward_kinematics, inverse_kinematics, is_reachable, jacobian
 from .pid import PID, PIDOptions
 from .scenario import PAPER_GAINS, Scenario, paper_scenario
-from .batch import BatchMetrics, simulate_batch
-from .closed_loop import SimulationError, SimulationResult, simulate
 from .trajectory import PAPER_PATH, LineDwellCircle, joint_reference
 
 __version__ = "0.1.0"

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .closed_loop import ENGINES, SimulationError, SimulationResult, simulate
 from .kinematics import UnreachableTargetError
 from .scenario import paper_scenario
-from .closed_loop import ENGINES, SimulationError, SimulationResult, simulate
 
 __all__ = ["main", "CSV_COLUMNS", "write_csv"]
 

@@ -25,12 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import UnreachableTargetError
-from .pid import ANTI_WINDUP_MODES, DERIVATIVE_MODES, PIDOptions
-from .plotting import arm_points, draw_arm, plot_joint_angles, plot_path, plot_torques
-from .scenario import PAPER_GAINS, Scenario, paper_scenario
 from .closed_loop import SimulationError, SimulationResult, simulate
+from .kinematics import UnreachableTargetError
 from .metrics import format_metrics
+from .pid import ANTI_WINDUP_MODES, DERIVATIVE_MODES, PIDOptions
+from .plotting import PANEL_WIDTHS, arm_points, draw_arm, plot_joint_angles, plot_path, plot_torques
+from .scenario import PAPER_GAINS, Scenario, paper_scenario
 
 __all__ = ["run_dashboard_model", "scenario_from_values", "metrics_line", "DashboardState", "DashboardFigure",
            "TuningDashboard", "DEFAULT_VALUES", "PRESETS", "SAMPLE_TIMES", "GAIN_RANGES", "TORQUE_LIMIT_RANGE",
@@ -222,7 +222,7 @@ def make_axes(figure):
     Shared with the browser test's baseline figure so both have the same layout.
     """
     figure.set_size_inches(*FIGURE_SIZE)
-    axes = figure.subplots(1, 3, width_ratios=(1.25, 1.25, 1.0))
+    axes = figure.subplots(1, 3, width_ratios=PANEL_WIDTHS)
     figure.subplots_adjust(left=0.055, right=0.99, bottom=0.14, top=0.91, wspace=0.28)
     return axes
 
@@ -379,7 +379,7 @@ class TuningDashboard:
     _PRESET_CUSTOM = "(custom)"
 
     def __init__(self, values: dict | None = None):
-        import ipywidgets as widgets   # notebook-only dependencies, imported when an app is built
+        import ipywidgets as widgets  # notebook-only dependencies, imported when an app is built
         import matplotlib.pyplot as plt
 
         self._quiet = False

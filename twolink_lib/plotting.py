@@ -17,6 +17,10 @@ from .kinematics import forward_kinematics
 __all__ = ["plot_joint_angles", "plot_torques", "plot_path", "plot_paper_figures", "draw_arm",
            "arm_points", "DESIRED_STYLE", "ACTUAL_STYLE"]
 
+#: Widths of the three panels (joint angles, torques, path): the path panel is
+#: square in metres, so it needs less width than the two time plots.
+PANEL_WIDTHS = (1.25, 1.25, 1.0)
+
 #: The paper's look: desired signals red and dotted, actual ones solid blue.
 DESIRED_STYLE = {"color": "tab:red", "linestyle": ":", "linewidth": 2.0}
 ACTUAL_STYLE = {"color": "tab:blue", "linestyle": "-", "linewidth": 1.5}
@@ -124,8 +128,7 @@ def plot_paper_figures(result, figure=None):
     """
     if figure is None:
         figure = plt.figure(figsize=PAPER_FIGURE_SIZE, layout="constrained")
-    # The path panel is square in metres, so it needs less width than the two time plots.
-    axes = figure.subplots(1, 3, width_ratios=(1.25, 1.25, 1.0))
+    axes = figure.subplots(1, 3, width_ratios=PANEL_WIDTHS)
     plot_joint_angles(result, axes[0])
     plot_torques(result, axes[1])
     plot_path(result, axes[2])

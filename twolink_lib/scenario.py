@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._validation import joint_gains, real_number
 from .arm import PAPER_ARM, ArmParams
 from .kinematics import ELBOW_BRANCHES
-from ._validation import joint_gains, real_number
 from .pid import PIDOptions
 from .trajectory import PAPER_PATH, LineDwellCircle
 
