@@ -1,0 +1,628 @@
+"""Linear analysis with python-control: the paper's DC motor and the sampled arm loop.
+
+This module owns the linear models of the course (lesson 07) and the
+stability limits they predict:
+
+* :class:`DCMotor` and :func:`motor_system` / :func:`motor_state_space`: the
+  paper's Part I motor, voltage in, speed out;
+* :func:`linearize` and :func:`arm_state_space`: the arm about a pose at rest,
+  ``M(q0) ddq + B dq + G(q0) dq = dtau`` with ``G = dg/dq``;
+* :func:`pid_controller` and :func:`closed_loop`: the paper's discrete PID
+  per joint as a state-space system, the arm held by a zero-order hold, and
+  the sampled closed loop from the joint references to the joint angles;
+* :func:`spectral_radius` and :func:`stability_limit`: how far inside the unit
+  circle the loop's poles are, and the largest value of one gain that keeps
+  them there.
+
+Everything here is a model of small deviations: the arm frozen at a pose at
+rest, the torque held by ``tau0 = g(q0)`` plus the controller's change, no
+torque limit. Lesson 07 compares its predictions with the nonlinear
+simulation of :mod:`twolink_lib.closed_loop`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from ._validation import joint_gains, positive_number, real_array, real_number
+from .arm import ArmParams
+from .dynamics import damping_matrix, mass_matrix
+
+__all__ = ["DCMotor", "PAPER_MOTOR", "motor_system", "motor_state_space",
+           "gravity_gradient", "linearize", "arm_state_space",
+           "pid_controller", "closed_loop", "spectral_radius", "loop_spectral_radius",
+           "stability_limit", "GAIN_TERMS"]
+
+#: The gain names :func:`stability_limit` accepts, in the order (P, I, D).
+GAIN_TERMS = ("kp", "ki", "kd")
+
+
+# --- the paper's DC motor ---------------------------------------------------------------
+
+@dataclass(frozen=True)
+class DCMotor:
+    """A permanent-magnet DC motor; defaults are the paper's Part I values (SI units).
+
+    ``J dw/dt = -b w + Kt i`` (the shaft) and ``L di/dt = -R i - Kb w + V``
+    (the armature circuit), speed ``w`` in rad/s, current ``i`` in A,
+    voltage ``V`` in V.
+
+    Parameters
+    ----------
+    J : float
+        Rotor inertia in kg m^2, > 0.
+    b : float
+        Viscous friction in N m s/rad, >= 0.
+    Kt : float
+        Torque constant in N m/A, > 0.
+    Kb : float
+        Back-EMF constant in V s/rad, > 0 (equal to Kt in SI units for an ideal motor).
+    R : float
+        Armature resistance in ohm, > 0.
+    L : float
+        Armature inductance in H, > 0.
+
+    Examples
+    --------
+    >>> PAPER_MOTOR
+    DCMotor(J=0.0026, b=0.01, Kt=0.66, Kb=0.66, R=2.62, L=0.05)
+    >>> DCMotor(R=0)
+    Traceback (most recent call last):
+    ...
+    ValueError: DCMotor.R = 0 is not allowed: it must be a finite number > 0 (ohm).
+    """
+
+    J: float = 0.0026
+    b: float = 0.01
+    Kt: float = 0.66
+    Kb: float = 0.66
+    R: float = 2.62
+    L: float = 0.05
+
+    def __post_init__(self) -> None:
+        units = {"J": "kg m^2", "Kt": "N m/A", "Kb": "V s/rad", "R": "ohm", "L": "H"}
+        for name, unit in units.items():
+            value = positive_number(f"DCMotor.{name}", getattr(self, name), allowed=f"a finite number > 0 ({unit})")
+            object.__setattr__(self, name, value)
+        b = real_number("DCMotor.b", self.b, allowed="a finite number >= 0 (N m s/rad)")
+        if b < 0:
+            raise ValueError(f"DCMotor.b = {self.b!r} is not allowed: it must be a finite number >= 0 (N m s/rad).")
+        object.__setattr__(self, "b", b)
+
+
+#: The paper's motor (Part I of the paper), driven there by a 24 V step for 0.5 s.
+PAPER_MOTOR = DCMotor()
+
+
+def _motor(motor) -> DCMotor:
+    if not isinstance(motor, DCMotor):
+        raise TypeError(f"motor must be a DCMotor, not {type(motor).__name__}; start from DCMotor().")
+    return motor
+
+
+def motor_system(motor: DCMotor = PAPER_MOTOR) -> ct.TransferFunction:
+    """The motor's transfer function from voltage (V) to speed (rad/s).
+
+    ``W(s) / V(s) = Kt / ((J s + b)(L s + R) + Kt Kb)``, second order; its
+    DC gain ``Kt / (b R + Kt Kb)`` is the steady speed per volt.
+
+    Parameters
+    ----------
+    motor : DCMotor
+
+    Returns
+    -------
+    control.TransferFunction
+        Continuous time, one input ``V`` and one output ``w``.
+
+    Examples
+    --------
+    >>> G = motor_system()
+    >>> print(f"{G.dcgain():.4f} rad/s per V")
+    1.4292 rad/s per V
+    >>> np.round(G.poles(), 2)     # lightly damped: the inductance and the back-EMF form an oscillator
+    array([-28.12+52.55j, -28.12-52.55j])
+    """
+    m = _motor(motor)
+    return ct.tf([m.Kt], [m.J * m.L, m.J * m.R + m.b * m.L, m.b * m.R + m.Kt * m.Kb],
+                 inputs="V", outputs="w", name="motor")
+
+
+def motor_state_space(motor: DCMotor = PAPER_MOTOR) -> ct.StateSpace:
+    """The motor as a state-space system, states ``[w, i]``, voltage in, speed out.
+
+    ``d/dt [w, i] = [[-b/J, Kt/J], [-Kb/L, -R/L]] [w, i] + [0, 1/L] V``,
+    ``y = w``: the same input-output behaviour as :func:`motor_system`, with
+    the current as a state one can read.
+
+    Parameters
+    ----------
+    motor : DCMotor
+
+    Returns
+    -------
+    control.StateSpace
+        Continuous time, 2 states, input ``V``, output ``w``.
+
+    Examples
+    --------
+    >>> sys = motor_state_space()
+    >>> sys.A.round(2)
+    array([[ -3.85, 253.85],
+           [-13.2 , -52.4 ]])
+    >>> print(f"{sys.dcgain():.4f}")
+    1.4292
+    """
+    m = _motor(motor)
+    A = [[-m.b / m.J, m.Kt / m.J], [-m.Kb / m.L, -m.R / m.L]]
+    return ct.ss(A, [[0.0], [1.0 / m.L]], [[1.0, 0.0]], [[0.0]],
+                 inputs="V", outputs="w", states=["w", "i"], name="motor")
+
+
+# --- the arm about a pose at rest ----------------------------------------------------------
+
+def _arm(arm) -> ArmParams:
+    if not isinstance(arm, ArmParams):
+        raise TypeError(f"arm must be an ArmParams, not {type(arm).__name__}; use PAPER_ARM or ArmParams(...).")
+    return arm
+
+
+def _pose(q) -> np.ndarray:
+    pose = real_array("q", q, allowed="finite joint angles in rad")
+    if pose.shape != (2,):
+        raise ValueError(f"q has shape {pose.shape}, which is not allowed: give one pose [theta1, theta2] "
+                         "in rad, shape (2,).")
+    return pose
+
+
+def gravity_gradient(q, arm: ArmParams) -> np.ndarray:
+    """``G(q) = dg/dq``, the change of the gravity torques with the pose, in N m/rad.
+
+    With ``s1 = sin(q1)``, ``s12 = sin(q1 + q2)``, ``k1 = (m1 r1 + m2 L1) g``
+    and ``k2 = m2 r2 g``::
+
+        G = -[[k1 s1 + k2 s12, k2 s12],
+              [k2 s12,         k2 s12]]
+
+    symmetric (it is the Hessian of the potential energy). Negative definite
+    where the arm points up (gravity pushes it further away: a spring of
+    negative stiffness), positive definite hanging down.
+
+    Parameters
+    ----------
+    q : array_like, shape (2,)
+        Joint angles in rad.
+    arm : ArmParams
+
+    Returns
+    -------
+    ndarray, shape (2, 2)
+
+    Examples
+    --------
+    >>> from twolink_lib import PAPER_ARM
+    >>> np.round(gravity_gradient([np.pi / 2, 0.0], PAPER_ARM), 6)   # straight up
+    array([[-2.4525  , -0.613125],
+           [-0.613125, -0.613125]])
+    """
+    arm, (q1, q2) = _arm(arm), _pose(q)
+    k1 = (arm.m1 * arm.r1 + arm.m2 * arm.L1) * arm.g
+    k2 = arm.m2 * arm.r2 * arm.g
+    s1, s12 = math.sin(q1), math.sin(q1 + q2)
+    return -np.array([[k1 * s1 + k2 * s12, k2 * s12], [k2 * s12, k2 * s12]])
+
+
+def linearize(arm: ArmParams, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The arm's equations of motion linearised about the pose ``q`` at rest.
+
+    Held at rest by the torque ``tau0 = g(q0)``, a small deviation
+    ``dq = q - q0`` under a torque change ``dtau = tau - tau0`` obeys
+
+        M(q0) d2(dq)/dt2 + B d(dq)/dt + G(q0) dq = dtau,
+
+    with ``M0 = M(q0)``, ``B = diag(b1, b2)`` and ``G0 = dg/dq`` at ``q0``
+    (:func:`gravity_gradient`). The Coriolis term is quadratic in the rates
+    and drops out; so does the change of ``M`` with the pose, because the arm
+    does not accelerate at the equilibrium.
+
+    Parameters
+    ----------
+    arm : ArmParams
+    q : array_like, shape (2,)
+        The pose at rest, in rad.
+
+    Returns
+    -------
+    M0 : ndarray, shape (2, 2)
+        Mass matrix in kg m^2.
+    B : ndarray, shape (2, 2)
+        Damping in N m s/rad.
+    G0 : ndarray, shape (2, 2)
+        Gravity gradient in N m/rad.
+
+    Examples
+    --------
+    >>> from twolink_lib import PAPER_ARM
+    >>> M0, B, G0 = linearize(PAPER_ARM, [np.pi / 2, 0.0])
+    >>> np.round(M0, 6), np.diag(B), np.round(np.diag(G0), 4)
+    (array([[0.083333, 0.026042],
+           [0.026042, 0.010417]]), array([0.1, 0.1]), array([-2.4525, -0.6131]))
+    """
+    arm, pose = _arm(arm), _pose(q)
+    return mass_matrix(pose, arm), damping_matrix(arm), gravity_gradient(pose, arm)
+
+
+def _continuous_matrices(arm, q):
+    """``(A, B)`` of the linearised arm, states ``[dq1, dq2, dq1_dot, dq2_dot]``, torques in."""
+    M0, B, G0 = linearize(arm, q)
+    Minv = np.linalg.inv(M0)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ G0, -Minv @ B]])
+    return A, np.vstack([np.zeros((2, 2)), Minv])
+
+
+_OUTPUT = np.hstack([np.eye(2), np.zeros((2, 2))])
+_STATES = ["theta1", "theta2", "dtheta1", "dtheta2"]
+
+
+def arm_state_space(arm: ArmParams, q) -> ct.StateSpace:
+    """The linearised arm at the pose ``q`` as a continuous state-space system.
+
+    ``dx/dt = A x + B u`` and ``y = C x`` with ``x`` the deviation of the
+    state ``[theta1, theta2, dtheta1, dtheta2]`` from ``[q0, 0]``, ``u`` the
+    torque change ``dtau`` (N m) and ``y`` the joint-angle deviations (rad)::
+
+        A = [[0, I], [-M0^-1 G0, -M0^-1 B]],  B = [[0], [M0^-1]],  C = [I, 0],  D = 0
+
+    (:func:`linearize` gives ``M0``, ``B`` and ``G0``.)
+
+    Parameters
+    ----------
+    arm : ArmParams
+    q : array_like, shape (2,)
+        The pose at rest, in rad.
+
+    Returns
+    -------
+    control.StateSpace
+        4 states, inputs ``tau1, tau2``, outputs ``theta1, theta2``.
+
+    Examples
+    --------
+    Straight up, the arm is an inverted double pendulum: one pole in the right half-plane per joint.
+
+    >>> from twolink_lib import PAPER_ARM
+    >>> P = arm_state_space(PAPER_ARM, [np.pi / 2, 0.0])
+    >>> print(np.round(np.sort(P.poles().real), 2))
+    [-52.24  -5.94   3.94   4.86]
+    """
+    A, B = _continuous_matrices(arm, q)
+    return ct.ss(A, B, _OUTPUT, np.zeros((2, 2)), inputs=["tau1", "tau2"], outputs=["theta1", "theta2"],
+                 states=_STATES, name="arm")
+
+
+def _expm(matrix: np.ndarray) -> np.ndarray:
+    """``exp(matrix)`` by scaling and squaring a Taylor series (for small, well-scaled matrices).
+
+    The matrix is halved until its norm is below 1/2, where 18 terms of the
+    series are exact to round-off, then squared back. Agrees with
+    ``scipy.linalg.expm`` to about 1e-15 here, and is some fifty times faster
+    for these 6x6 blocks (scipy's takes about 5 ms each on the course machine).
+    """
+    norm = float(np.abs(matrix).sum(axis=1).max())
+    halvings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0 else 0
+    scaled = matrix / 2.0**halvings
+    result = term = np.eye(len(matrix))
+    for k in range(1, 18):
+        term = term @ scaled / k
+        result = result + term
+    for _ in range(halvings):
+        result = result @ result
+    return result
+
+
+def _discrete_matrices(arm, q, dt):
+    """``(Ad, Bd)``: the linearised arm under a zero-order hold over ``dt``.
+
+    One matrix exponential, ``exp([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]``:
+    what ``control.sample_system(..., method="zoh")`` computes.
+    """
+    A, B = _continuous_matrices(arm, q)
+    block = np.zeros((6, 6))
+    block[:4, :4], block[:4, 4:] = A, B
+    phi = _expm(block * dt)
+    return phi[:4, :4], phi[:4, 4:]
+
+
+# --- the paper's PID and the sampled loop ------------------------------------------------
+
+def _controller_matrices(kp: float, ki: float, kd: float, dt: float):
+    """One joint's PID as ``(A, B, C, D)``, states ``[E_{k-1}, e_{k-1}]`` without the unused ones."""
+    A, B, C = [], [], []
+    if ki > 0:      # the integral before this sample, E_{k-1}: E_k = E_{k-1} + dt e_k
+        A.append(1.0), B.append(dt), C.append(ki)
+    if kd > 0:      # the previous error e_{k-1}, for D_k = (e_k - e_{k-1}) / dt
+        A.append(0.0), B.append(1.0), C.append(-kd / dt)
+    n = len(A)
+    return (np.diag(A).reshape(n, n), np.reshape(B, (n, 1)), np.reshape(C, (1, n)),
+            np.array([[kp + ki * dt + kd / dt]]))
+
+
+def _gains(kp, ki, kd):
+    return tuple(joint_gains(name, value, joints=2) for name, value in (("kp", kp), ("ki", ki), ("kd", kd)))
+
+
+def pid_controller(kp: float, ki: float, kd: float, dt: float, name: str = "pid") -> ct.StateSpace:
+    """The paper's discrete PID for one joint as a discrete state-space system, error in, torque out.
+
+    ``E_k = E_{k-1} + e_k dt``, ``D_k = (e_k - e_{k-1}) / dt``,
+    ``u_k = Kp e_k + Ki E_k + Kd D_k``. With the states ``E_{k-1}`` and
+    ``e_{k-1}`` (both zero at the start, as the paper's ``e_{-1} = 0``)::
+
+        z_{k+1} = [[1, 0], [0, 0]] z_k + [dt, 1] e_k
+        u_k     = [Ki, -Kd/dt] z_k + (Kp + Ki dt + Kd/dt) e_k
+
+    A state whose gain is zero is left out (``Ki = 0``: no integral state,
+    whose pole at z = 1 would otherwise be a mode the loop cannot see).
+
+    Parameters
+    ----------
+    kp, ki, kd : float
+        Gains, >= 0, in N m/rad, N m/(rad s), N m s/rad.
+    dt : float
+        Sample time in s, > 0.
+    name : str
+        The system's name in python-control.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete time (``dt`` set), 0 to 2 states.
+
+    Examples
+    --------
+    >>> K = pid_controller(20.0, 40.0, 2.0, 0.01)
+    >>> K.nstates, K.dt, float(K.D[0, 0])
+    (2, 0.01, 220.4)
+    >>> pid_controller(20.0, 0.0, 0.0, 0.01).nstates
+    0
+    """
+    kp, ki, kd = (float(joint_gains(label, value, joints=1)[0]) for label, value in
+                  (("kp", kp), ("ki", ki), ("kd", kd)))
+    dt = positive_number("dt", dt, allowed="a finite number > 0 (seconds)")
+    return ct.ss(*_controller_matrices(kp, ki, kd, dt), dt, inputs="e", outputs="u", name=name)
+
+
+def closed_loop(arm: ArmParams, q, kp, ki, kd, dt: float) -> ct.StateSpace:
+    """The sampled closed loop: the paper's PID on each joint of the arm linearised at ``q``.
+
+    The plant is :func:`arm_state_space` under a zero-order hold
+    (``control.sample_system(..., method="zoh")``: the torque computed at
+    ``t_k`` is held over ``[t_k, t_k+1]``); the controller is one
+    :func:`pid_controller` per joint, side by side (``control.append``);
+    the loop is closed with unit negative feedback on the joint angles,
+    ``e_k = r_k - y_k``::
+
+        y = P_d K (r - y)
+
+    States of unused terms (``Ki = 0`` or ``Kd = 0`` on a joint) are left
+    out, so every pole is a mode of the loop: it is stable exactly when every
+    pole lies inside the unit circle.
+
+    Parameters
+    ----------
+    arm : ArmParams
+    q : array_like, shape (2,)
+        The pose at rest, in rad.
+    kp, ki, kd : float or (float, float)
+        Gains per joint (one number for both), finite and >= 0.
+    dt : float
+        Sample time in s, > 0.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete time with ``dt``; inputs ``r1, r2`` (reference deviations, rad),
+        outputs ``theta1, theta2`` (rad); 4 plant states then the controllers' states.
+
+    Examples
+    --------
+    The paper's gains at the stretched start:
+
+    >>> from twolink_lib import PAPER_ARM
+    >>> T = closed_loop(PAPER_ARM, [np.pi / 2, 0.0], (20, 20), (40, 40), (2, 0.1), 0.01)
+    >>> T.nstates, T.dt, round(spectral_radius(T), 4)
+    (8, 0.01, 0.9795)
+    """
+    arm, pose = _arm(arm), _pose(q)
+    kp, ki, kd = _gains(kp, ki, kd)
+    dt = positive_number("dt", dt, allowed="a finite number > 0 (seconds)")
+    plant = ct.sample_system(arm_state_space(arm, pose), dt, method="zoh")
+    controllers = [pid_controller(kp[j], ki[j], kd[j], dt, name=f"pid{j + 1}") for j in range(2)]
+    loop = ct.feedback(plant * ct.append(*controllers), np.eye(2))
+    controller_states = [f"pid{j + 1}.{kind}" for j in range(2) for kind, gain in (("E", ki[j]), ("e_prev", kd[j]))
+                         if gain > 0]
+    return ct.ss(loop.A, loop.B, loop.C, loop.D, dt, inputs=["r1", "r2"], outputs=["theta1", "theta2"],
+                 states=_STATES + controller_states, name="sampled loop")
+
+
+def _loop_matrix(Ad, Bd, kp, ki, kd, dt) -> np.ndarray:
+    """The closed loop's state matrix in plain numpy (what :func:`closed_loop` builds, without its overhead)."""
+    parts = [_controller_matrices(kp[j], ki[j], kd[j], dt) for j in range(2)]
+    n = [part[0].shape[0] for part in parts]
+    Ac = np.zeros((sum(n), sum(n)))
+    Bc = np.zeros((sum(n), 2))
+    Cc = np.zeros((2, sum(n)))
+    Dc = np.diag([part[3][0, 0] for part in parts])
+    first = 0
+    for j, (A, B, C, _) in enumerate(parts):
+        span = slice(first, first + n[j])
+        Ac[span, span], Bc[span, j], Cc[j, span] = A, B[:, 0], C[0]
+        first += n[j]
+    return np.block([[Ad - Bd @ Dc @ _OUTPUT, Bd @ Cc], [-Bc @ _OUTPUT, Ac]])
+
+
+def _radius(matrix) -> float:
+    return float(np.abs(np.linalg.eigvals(matrix)).max()) if matrix.size else 0.0
+
+
+#: Gain values :func:`stability_limit` scans before it narrows the limit down.
+_SCAN = 200
+
+
+def spectral_radius(system) -> float:
+    """The largest pole magnitude ``max |z_i|`` of a discrete system (or of an array of poles).
+
+    A discrete linear system is asymptotically stable exactly when this is
+    below 1; the number of samples a mode takes to shrink by ``e`` is about
+    ``-1 / ln(rho)``.
+
+    Parameters
+    ----------
+    system : control.LTI or array_like of complex
+        A system (its ``poles()`` are used) or the poles themselves.
+
+    Returns
+    -------
+    float
+        0.0 for a system without poles.
+
+    Examples
+    --------
+    >>> spectral_radius([0.5, -0.9 + 0.1j])
+    0.9055385138137417
+    """
+    if isinstance(system, ct.LTI):
+        poles = system.poles()
+    else:
+        poles = np.asarray(system, dtype=complex).ravel()
+        if not np.isfinite(poles).all():
+            raise ValueError("spectral_radius: the poles must be finite numbers.")
+    return float(np.abs(poles).max()) if poles.size else 0.0
+
+
+def loop_spectral_radius(arm: ArmParams, q, kp, ki, kd, dt: float) -> float:
+    """``spectral_radius(closed_loop(arm, q, kp, ki, kd, dt))``, computed in plain numpy.
+
+    The same loop, the same states, about thirty times faster than building
+    the python-control system: for sweeps along a path or over gains.
+
+    Parameters
+    ----------
+    arm, q, kp, ki, kd, dt
+        As for :func:`closed_loop`.
+
+    Returns
+    -------
+    float
+        The largest closed-loop pole magnitude; the loop is stable when it is below 1.
+
+    Examples
+    --------
+    P only with the paper's Kp at the stretched start: marginal, because the
+    hold's half-sample delay cancels the joints' friction (see lesson 07).
+
+    >>> from twolink_lib import PAPER_ARM
+    >>> print(f"{loop_spectral_radius(PAPER_ARM, [np.pi / 2, 0.0], 20, 0, 0, 0.01):.5f}")
+    0.99999
+    """
+    arm, pose = _arm(arm), _pose(q)
+    kp, ki, kd = _gains(kp, ki, kd)
+    dt = positive_number("dt", dt, allowed="a finite number > 0 (seconds)")
+    return _radius(_loop_matrix(*_discrete_matrices(arm, pose, dt), kp, ki, kd, dt))
+
+
+def stability_limit(arm: ArmParams, q, kp, ki, kd, dt: float, joint: int, term: str, *,
+                    maximum: float = 1e4, rtol: float = 1e-6) -> float:
+    """The largest value of one gain that keeps the sampled loop stable, the other five fixed.
+
+    The gain ``term`` of joint ``joint`` is scanned on 0 and 200 values
+    spaced geometrically from ``maximum * 1e-7`` to ``maximum``; the last
+    value with a spectral radius below 1 and the next one bracket the limit,
+    which is then narrowed to ``rtol`` (relative), splitting the bracket into
+    eight at each round. The value returned is the stable end of that
+    bracket, so the loop is stable there (spectral radius < 1) and unstable a
+    relative ``rtol`` above it. A stable range that
+    lies entirely between two scanned values (narrower than 8 % of its value)
+    can be missed.
+
+    Parameters
+    ----------
+    arm : ArmParams
+    q : array_like, shape (2,)
+        The pose at rest, in rad.
+    kp, ki, kd : float or (float, float)
+        The gains; the one being searched is ignored.
+    dt : float
+        Sample time in s, > 0.
+    joint : {0, 1}
+        Which joint's gain to vary.
+    term : {"kp", "ki", "kd"}
+        Which gain to vary.
+    maximum : float
+        The largest value tried, > 0.
+    rtol : float
+        Relative tolerance of the bisection, > 0.
+
+    Returns
+    -------
+    float
+        The limit in the gain's units; ``math.inf`` when the loop is stable for
+        every value tried up to ``maximum``; ``math.nan`` when it is unstable
+        for every value tried, 0 included (then no value of this gain alone
+        can stabilise it).
+
+    Examples
+    --------
+    The paper's Kp and Ki at the stretched start: how much D can each joint take?
+
+    >>> from twolink_lib import PAPER_ARM
+    >>> start = [np.pi / 2, 0.0]
+    >>> limit1 = stability_limit(PAPER_ARM, start, 20, 40, (2, 0.1), 0.01, joint=0, term="kd")
+    >>> limit2 = stability_limit(PAPER_ARM, start, 20, 40, (2, 0.1), 0.01, joint=1, term="kd")
+    >>> print(f"Kd1 < {limit1:.3f}, Kd2 < {limit2:.3f} N m s/rad")
+    Kd1 < 2.638, Kd2 < 0.185 N m s/rad
+    """
+    arm, pose = _arm(arm), _pose(q)
+    gains = dict(zip(GAIN_TERMS, _gains(kp, ki, kd)))
+    dt = positive_number("dt", dt, allowed="a finite number > 0 (seconds)")
+    if isinstance(joint, (bool, np.bool_)) or joint not in (0, 1):
+        raise ValueError(f"joint = {joint!r} is not allowed: use 0 (the shoulder) or 1 (the elbow).")
+    if term not in GAIN_TERMS:
+        raise ValueError(f"term = {term!r} is not allowed: use 'kp', 'ki' or 'kd'.")
+    maximum = positive_number("maximum", maximum)
+    rtol = positive_number("rtol", rtol)
+    Ad, Bd = _discrete_matrices(arm, pose, dt)
+
+    def matrix(value):
+        trial = {name: array.copy() for name, array in gains.items()}
+        trial[term][joint] = value
+        return _loop_matrix(Ad, Bd, trial["kp"], trial["ki"], trial["kd"], dt)
+
+    # For a gain > 0 the loop's structure is fixed and its matrix is affine in the gain,
+    # A(v) = A(1) + (v - 1) (A(2) - A(1)), so every trial value costs one eigenvalue call.
+    at_one, slope = matrix(1.0), matrix(2.0) - matrix(1.0)
+
+    def radii(values):
+        stack = at_one + (np.asarray(values) - 1.0)[:, None, None] * slope
+        return np.abs(np.linalg.eigvals(stack)).max(axis=-1)
+
+    values = np.geomspace(maximum * 1e-7, maximum, _SCAN)
+    stable = np.concatenate([[_radius(matrix(0.0)) < 1.0], radii(values) < 1.0])
+    values = np.concatenate([[0.0], values])
+    if stable[-1]:
+        return math.inf
+    if not stable.any():
+        return math.nan
+    last = int(np.flatnonzero(stable)[-1])
+    low, high = values[last], values[last + 1]
+    while high - low > rtol * high:
+        # Eight points at once per round: as many rounds as bisection would need, divided by three.
+        trial = np.linspace(low, high, 9)[1:]
+        inside = radii(trial) < 1.0
+        unstable = np.flatnonzero(~inside)[0]           # the top end is always unstable
+        low, high = (trial[unstable - 1] if unstable > 0 else low), trial[unstable]
+    return float(low)
