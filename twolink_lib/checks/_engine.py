@@ -12,12 +12,16 @@ the right answers and the known mistakes.
 
 from __future__ import annotations
 
+import functools
 import textwrap
 import warnings
 from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
+
+from ._diagnosis import (STUDENT_FAILURES, changed_in_place, copies, failing_line, one_based_slice,
+                         parameter_names, shape_words, star_for_matmul)
 
 
 PASSED = "passed"
@@ -107,15 +111,18 @@ def show(value, shapes: bool = False) -> str:
         return "(" + ", ".join(show(v, shapes) for v in value) + ("," if len(value) == 1 else "") + ")"
     try:
         array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        text = repr(value)
+    except STUDENT_FAILURES:
+        try:
+            text = repr(value)
+        except STUDENT_FAILURES:
+            text = f"a {type(value).__name__}"
         return text if len(text) <= 200 else text[:197] + "..."
     if array.ndim == 0:
         return f"{float(array):.6g}"
     text = np.array2string(array, separator=", ", max_line_width=10**9, threshold=60,
                            formatter={"float_kind": lambda v: f"{v:.6g}"})
     text = " ".join(text.split())
-    return f"{text} (shape {array.shape})" if shapes else text
+    return f"{text} ({shape_words(array.shape)})" if shapes else text
 
 
 def shapes_of(value):
@@ -131,11 +138,11 @@ def as_numbers(value):
     if isinstance(value, (tuple, list)):
         try:
             return np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
+        except STUDENT_FAILURES:
             return tuple(as_numbers(v) for v in value)
     try:
         return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except STUDENT_FAILURES:
         return None
 
 
@@ -157,10 +164,48 @@ def quietly(func, args):
     it was given, which must not change the next answer compared with it;
     silenced, because wrong answers are judged, not warned about.
     """
-    args = tuple(np.array(a) if isinstance(a, np.ndarray) else a for a in args)
+    return call(func, args)[0]
+
+
+def call(func, args):
+    """``(func(*args), positions of the array arguments it changed in place)``, quietly, on copies."""
+    given = copies(args)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        return func(*args)
+        result = func(*given)
+    return result, changed_in_place(args, given)
+
+
+def unreadable(value) -> str:
+    """What goes wrong when ``value`` is read as numbers (its ``__array__`` raising, say), or ""."""
+    parts = value if isinstance(value, (tuple, list)) else [value]
+    for part in parts:
+        if isinstance(part, (tuple, list)):
+            problem = unreadable(part)
+            if problem:
+                return problem
+            continue
+        try:
+            np.asarray(part, dtype=float)
+        except (TypeError, ValueError):
+            continue   # not numbers: judged as a wrong answer
+        except STUDENT_FAILURES as error:
+            return f"reading it as numbers raised {type(error).__name__}: {error}"
+    return ""
+
+
+def guarded(check):
+    """``check`` made to report, never raise, whatever the student's code does (Ctrl-C excepted)."""
+    @functools.wraps(check)
+    def run(*args, **kwargs):
+        try:
+            return check(*args, **kwargs)
+        except STUDENT_FAILURES as error:
+            task = check.__name__.removeprefix("check_")
+            return report(task, FAILED, f"the check stopped: {type(error).__name__}: {error}",
+                          [("likely cause", "your code raised this, or returned something that raised it when "
+                                            "the check read it: run your function alone and print what it returns.")])
+    return run
 
 
 def _library_module(error: Exception) -> str:
@@ -177,9 +222,15 @@ def _library_module(error: Exception) -> str:
     return module if module.startswith(library + ".") and not ours else ""
 
 
-def exception_cause(error: Exception) -> str:
+def exception_cause(error: BaseException, names=(), args=()) -> str:
     """What an exception raised inside a student's function most often means."""
     text = str(error)
+    if isinstance(error, SystemExit):
+        return ("sys.exit() (or exit()) ends the whole Python program, in a notebook the kernel's work: "
+                "a function reports a problem with `raise ValueError(...)` and hands back its answer with `return`.")
+    habit = one_based_slice(error, names, args) or star_for_matmul(error)
+    if habit:
+        return habit
     raised_in = _library_module(error)
     if raised_in:
         return (f"the library's {raised_in} refused what your code passed it; its message above says what "
@@ -217,7 +268,10 @@ def shape_cause(expected, received) -> str:
     if b is None:
         return f"the answer should be numbers, but it is a {type(received).__name__}."
     if isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.shape != b.shape:
-        return f"the answer has shape {b.shape} but should have shape {a.shape}."
+        if a.shape == () or b.shape == ():
+            return f"the answer is {shape_words(b.shape)} but should be {shape_words(a.shape)}."
+        return (f"the answer has shape {b.shape} but should have shape {a.shape}: it is {shape_words(b.shape)} "
+                f"where {shape_words(a.shape)} belongs.")
     if isinstance(a, tuple) != isinstance(b, tuple):
         return "the answer's parts do not have the shapes they should: print the shape of each."
     return ""
@@ -252,7 +306,7 @@ def student_answers(func, cases):
     for case in cases:
         try:
             answers.append(quietly(func, case.args))
-        except Exception:
+        except STUDENT_FAILURES:
             answers.append(NO_ANSWER)
     return answers
 
@@ -262,7 +316,7 @@ def _matches(resembles, mistake: Mistake, case: Case, answer, correct) -> bool:
         return False
     try:
         wrong = quietly(mistake.answer, case.args)
-    except Exception:  # a mistake that cannot even be computed here explains nothing
+    except STUDENT_FAILURES:  # a mistake that cannot even be computed here explains nothing
         return False
     return resembles(wrong, answer, lambda: quietly(correct, case.args))
 
@@ -305,7 +359,7 @@ def side_by_side(expected, received):
 
 def check_answers(task: str, func, cases, correct, mistakes=(), *, verified: str, unknown: str,
                    same=close, resembles=None, explain=None, instead_of_error=None,
-                   explain_error=None, compare=side_by_side) -> CheckResult:
+                   explain_error=None, compare=side_by_side, may_change=()) -> CheckResult:
     """Run ``func`` on every case, compare with ``correct`` and report the first problem.
 
     Parameters
@@ -343,6 +397,9 @@ def check_answers(task: str, func, cases, correct, mistakes=(), *, verified: str
     compare : callable
         ``compare(expected, received) -> [(label, text), ...]``: how a wrong
         answer is shown next to the right one.
+    may_change : sequence of int
+        Positions of the arguments the task allows to be updated in place
+        (and returned); any other input array changed by the call fails it.
     """
     if not callable(func):
         return report(task, FAILED, f"expected a function, got {show(func)}.",
@@ -351,17 +408,39 @@ def check_answers(task: str, func, cases, correct, mistakes=(), *, verified: str
     name = getattr(func, "__name__", task)
     for index, case in enumerate(cases):
         try:
-            received = quietly(func, case.args)
+            received, changed = call(func, case.args)
         except NotImplementedError:
             return not_attempted(task, name)
-        except Exception as error:
+        except STUDENT_FAILURES as error:
             if case.raises is not None and isinstance(error, case.raises):
                 continue
             expected = f"a {case.raises.__name__}" if case.raises is not None else show(quietly(correct, case.args))
             shown = [("expected", expected)] if len(expected) <= 200 else []
-            cause = (explain_error(func, case, error) if explain_error else "") or case.note or exception_cause(error)
+            names = parameter_names(func, len(case.args))
+            cause = ((explain_error(func, case, error) if explain_error else "") or case.note
+                     or exception_cause(error, names, case.args))
+            line = failing_line(error)
             return report(task, FAILED, f"{name} raised {type(error).__name__}: {error}",
-                           [("input", case.shown), *shown, ("likely cause", cause)])
+                          [("input", case.shown), *shown, *([("in your code", line)] if line else []),
+                           ("likely cause", cause)])
+        changed = [i for i in changed if i not in may_change]
+        if changed:
+            names = parameter_names(func, len(case.args))
+            which = " and ".join(f"`{names[i]}`" for i in changed)
+            return report(task, FAILED, f"{name} changed its input {which} in place.",
+                          [("input", case.shown),
+                           ("likely cause", f"an assignment into {names[changed[0]]}[...] or an update such as "
+                                            f"`{names[changed[0]]} += ...` writes into the caller's own array "
+                                            "(solve_ivp's state, say), which the caller still needs. Leave the "
+                                            f"inputs as they were: build a new array (`{names[changed[0]]} = "
+                                            f"{names[changed[0]]} + ...`, np.concatenate([...]), or work on "
+                                            f"{names[changed[0]]}.copy()) and return it.")])
+        problem = unreadable(received)
+        if problem:
+            return report(task, FAILED, f"{name} returned a value the check cannot read: {problem}",
+                          [("input", case.shown),
+                           ("likely cause", "return plain numbers or numpy arrays (np.array(...)), not an object "
+                                            "that fails when numpy converts it.")])
         if case.raises is not None:
             cause = (instead_of_error(received) if instead_of_error else "") or case.note
             return report(task, FAILED, f"{name} returned a value where it should raise an error.",

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..arm import ArmParams
 from ..dynamics import energy, mass_matrix
-from ._engine import NO_ANSWER, Case, CheckResult, Mistake, check_answers
+from ._engine import Case, CheckResult, Mistake, NO_ANSWER, check_answers, guarded
 from ._inputs import ARMS, BOTH_ARMS, DEGREES, HARD_CODED_G, angle_sets, degrees_mistakes, random_inputs, vector
 
 
@@ -87,6 +87,7 @@ def _constant_offset(cases, answers) -> str:
     return ""
 
 
+@guarded
 def check_potential_energy(func) -> CheckResult:
     """Check ``func(q, arm) -> V``, the arm's potential energy in J, zero at the base height.
 
@@ -151,6 +152,20 @@ def check_potential_energy(func) -> CheckResult:
         explain=_constant_offset)
 
 
+def _star_mistakes():
+    """``dq . M dq / 2`` written with ``*``, element by element, for one or both of MATLAB's matrix products."""
+    why = ("in numpy `*` multiplies element by element (MATLAB's .*), so dq * M * dq is a 2x2 array, not a "
+           "number; the matrix product, MATLAB's *, is @ in numpy: T = 0.5 * dq @ M @ dq.")
+
+    def matrix(q, arm):
+        return mass_matrix(np.asarray(q, dtype=float), arm)
+    return [Mistake(why, lambda q, dq, arm: 0.5 * np.asarray(dq) * matrix(q, arm) * np.asarray(dq)),
+            Mistake(why, lambda q, dq, arm: 0.5 * np.asarray(dq) @ matrix(q, arm) * np.asarray(dq)),
+            Mistake(why, lambda q, dq, arm: 0.5 * (np.asarray(dq) * matrix(q, arm)) @ np.asarray(dq)),
+            Mistake(why, lambda q, dq, arm: 0.5 * np.sum(np.asarray(dq) * matrix(q, arm) * np.asarray(dq)))]
+
+
+@guarded
 def check_kinetic_energy(func) -> CheckResult:
     """Check ``func(q, dq, arm) -> T``, the arm's kinetic energy in J.
 
@@ -179,6 +194,7 @@ def check_kinetic_energy(func) -> CheckResult:
     """
     mistakes = [
         *degrees_mistakes(_kinetic, in_args=(0, 1), why=DEGREES),
+        *_star_mistakes(),
         Mistake("the factor 1/2 is missing: T = m v^2 / 2 + I w^2 / 2.",
                  lambda q, dq, arm: 2 * _kinetic(q, dq, arm)),
         Mistake("the links' own rotation is missing: add I1 dq1^2 / 2 + I2 (dq1 + dq2)^2 / 2, the "
@@ -217,6 +233,7 @@ def _mass_entries(q, arm, *, cross=2.0, coupled_m12=True, coupled_m22=False, ine
     return np.array([[a + cross * h, m12], [m12, d + h if coupled_m22 else d]])
 
 
+@guarded
 def check_mass_matrix(func) -> CheckResult:
     """Check ``func(q, arm) -> M``, the 2x2 mass matrix in kg m^2.
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..arm import PAPER_ARM
 from ..kinematics import ELBOW_BRANCHES, forward_kinematics, inverse_kinematics
-from ._engine import Case, CheckResult, Mistake, as_numbers, check_answers
+from ._engine import Case, CheckResult, Mistake, as_numbers, check_answers, guarded
 from ._inputs import ARMS, BOTH_ARMS, DEGREES, TEST_ARM, angle_sets, degrees_mistakes, random_inputs, vector, wrapped
 
 
@@ -29,6 +29,7 @@ def _fk_rows_as_joints(q, arm):
             arm.L1 * np.sin(q[0]) + arm.L2 * np.sin(q[0] + q[1]))
 
 
+@guarded
 def check_forward_kinematics(func) -> CheckResult:
     """Check ``func(q, arm) -> (x, y)``, the end-effector position in m.
 
@@ -130,6 +131,7 @@ def _ik_instead_of_error(received) -> str:
             "|D| > 1 cannot be reached, so raise ValueError and say so.")
 
 
+@guarded
 def check_inverse_kinematics(func) -> CheckResult:
     """Check ``func(x, y, arm, elbow) -> (theta1, theta2)`` on both elbows, and its reach check.
 

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
-from ._engine import Case, CheckResult, Mistake, check_answers, close, quietly
+from ._diagnosis import STUDENT_FAILURES
+from ._engine import Case, CheckResult, Mistake, check_answers, close, guarded, quietly
 from ._inputs import ARMS, BOTH_ARMS, HARD_CODED_G, angle_sets, random_inputs, vector
 
 
@@ -32,7 +33,7 @@ def _state_arguments_swapped(func, case, error) -> str:
     t, x, *rest = case.args
     try:
         swapped = quietly(func, (x, t, *rest))
-    except Exception:
+    except STUDENT_FAILURES:
         return ""
     if close(state_derivative(*case.args), swapped):
         return ("the arguments are in the order (x, t): solve_ivp calls fun(t, x, *args), time first "
@@ -40,6 +41,7 @@ def _state_arguments_swapped(func, case, error) -> str:
     return ""
 
 
+@guarded
 def check_state_derivative(func) -> CheckResult:
     """Check ``func(t, x, tau, arm) -> dx/dt``, the right-hand side for ``solve_ivp``.
 

@@ -17,7 +17,7 @@ from ..dynamics import state_derivative
 from ..pid import PID, pid_update
 from ..scenario import PAPER_GAINS
 from ..trajectory import PAPER_PATH, joint_reference
-from ._engine import Case, CheckResult, Mistake, as_numbers, check_answers, close, shapes_of, show
+from ._engine import Case, CheckResult, Mistake, as_numbers, check_answers, close, guarded, shapes_of, show
 from ._inputs import random_inputs, vector
 
 
@@ -56,6 +56,7 @@ def _pid_variant(*, clip=(True, True), integral_first=True, d_per_dt=True, d_sig
     return step
 
 
+@guarded
 def check_pid_step(func) -> CheckResult:
     """Check ``func(error, previous_error, integral, kp, ki, kd, dt, limit) -> (torque, integral)``.
 
@@ -127,7 +128,7 @@ def check_pid_step(func) -> CheckResult:
                  "`return torque, integral`.", lambda *args: _pid_reference(*args)[::-1]),
     ]
     return check_answers(
-        "pid_step", func, cases, _pid_reference, mistakes,
+        "pid_step", func, cases, _pid_reference, mistakes, may_change=(2,),  # the integral is returned
         verified="Checked 24 samples with three gain sets, two sample times and two limits, the torque saturating "
                  "up, down and not at all: torque = clip(Kp e + Ki E + Kd (e - e_prev) / dt, -limit, limit) with "
                  "E = integral + e dt, and the new integral returned, to 1e-6 (relative).",
@@ -205,6 +206,7 @@ def _with_fresh_pid(loop, **switches):
     return call
 
 
+@guarded
 def check_control_loop(func) -> CheckResult:
     """Check ``func(times, q_des, x0, pid, arm) -> (states, torques)``, the zero-order-hold loop.
 

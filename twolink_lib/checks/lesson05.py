@@ -19,7 +19,8 @@ from ..kinematics import jacobian
 from ..metrics import (TUNING_SPEC, ResponseMetrics, TuningSpec, at_torque_limit, circle_phase, format_metrics,
                        response_metrics)
 from ..scenario import Scenario, paper_scenario
-from ._engine import FAILED, PASSED, CheckResult, not_attempted, quietly, report
+from ._diagnosis import STUDENT_FAILURES
+from ._engine import CheckResult, FAILED, PASSED, guarded, not_attempted, quietly, report
 from ._inputs import wrapped
 
 
@@ -202,6 +203,7 @@ def _resolve_gains(gains):
     return kp, ki, kd
 
 
+@guarded
 def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | None = None) -> CheckResult:
     """Simulate the paper's run with the student's gains and judge it against ``spec``.
 
@@ -254,7 +256,7 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
         kp, ki, kd = quietly(_resolve_gains, (gains,))
     except NotImplementedError:
         return not_attempted(task, getattr(gains, "__name__", "the gains function"))
-    except Exception as error:
+    except STUDENT_FAILURES as error:
         return report(task, FAILED, f"could not read the gains: {type(error).__name__}: {error}",
                        [("likely cause", "return three pairs, one value per joint: "
                                          "`return (20, 20), (40, 40), (2, 0.1)` for Kp, Ki and Kd.")])

@@ -11,10 +11,11 @@ import numpy as np
 
 from ..arm import PAPER_ARM
 from ..dynamics import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
-from ._engine import Case, CheckResult, Mistake, check_answers, show
+from ._engine import Case, CheckResult, Mistake, check_answers, guarded, show
 from ._inputs import ARMS, ONE_BASED, random_inputs, vector
 
 
+@guarded
 def check_matlab_state_split(func) -> CheckResult:
     """Check ``func(x) -> (th, thdot)``, the Python for MATLAB's ``th = x(1:2); thdot = x(3:4);``.
 
@@ -54,6 +55,7 @@ def check_matlab_state_split(func) -> CheckResult:
         unknown="print x, th and thdot for this input: th must be the first two entries and thdot the last two.")
 
 
+@guarded
 def check_matlab_column(func) -> CheckResult:
     """Check ``func(tau, i) -> column``, MATLAB's ``tau(:, i)`` (``i`` counted from 1) as a 2x1 column.
 
@@ -108,6 +110,7 @@ def _acceleration_variant(M, C, G, thdot, torque, *, star=(False, False), solve=
     return outer * rhs if star[0] else outer @ rhs
 
 
+@guarded
 def check_matlab_acceleration(func) -> CheckResult:
     """Check ``func(M, C, G, thdot, torque) -> thddot``, MATLAB's ``thddot = inv(M) * (torque - C * thdot - G)``.
 
@@ -168,6 +171,7 @@ def _no_dense_output(func, case, error) -> str:
     return ""
 
 
+@guarded
 def check_matlab_final_state(func) -> CheckResult:
     """Check ``func(solution) -> x_end``, MATLAB's ``[t, X] = ode45(...); x_end = X(end, :)``.
 

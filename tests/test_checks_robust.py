@@ -1,0 +1,128 @@
+"""The checks survive whatever a student's code does, and name the MATLAB habits behind shape errors.
+
+Each wrong answer is written as a student coming from MATLAB would write it.
+"""
+
+import sys
+
+import numpy as np
+import pytest
+
+from twolink_lib import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
+from twolink_lib.checks import (check_forward_kinematics, check_kinetic_energy, check_mass_matrix,
+                                check_matlab_state_split, check_potential_energy, check_state_derivative)
+
+from test_checks import assert_accepted, assert_rejected
+
+
+# --- inputs changed in place -------------------------------------------------------------------
+
+def derivative_into_x(t, x, tau, arm):
+    """Writes the derivative into the state solve_ivp passed: right values, wrecked solver."""
+    q, dq = x[:2].copy(), x[2:].copy()
+    rhs = tau - coriolis_matrix(q, dq, arm) @ dq - gravity_vector(q, arm) - damping_matrix(arm) @ dq
+    x[:2] = dq
+    x[2:] = np.linalg.solve(mass_matrix(q, arm), rhs)
+    return x
+
+
+def test_a_derivative_written_into_its_input_is_rejected(capsys):
+    assert_rejected(check_state_derivative(derivative_into_x), "changed its input `x` in place", capsys)
+
+
+def test_angles_wrapped_in_place_are_rejected():
+    def potential(q, arm):
+        q %= 2 * np.pi
+        return arm.g * (arm.m1 * arm.r1 * np.sin(q[0]) + arm.m2 * (arm.L1 * np.sin(q[0]) + arm.r2 * np.sin(q.sum())))
+    assert_rejected(check_potential_energy(potential), "writes into the caller's own array")
+
+
+# --- nothing a student's code does stops the notebook --------------------------------------------
+
+class Unreadable:
+    def __array__(self, dtype=None, copy=None):
+        raise RuntimeError("no numbers here")
+
+
+@pytest.mark.parametrize("check", [check_potential_energy, check_mass_matrix, check_state_derivative])
+def test_sys_exit_is_reported(check):
+    assert_rejected(check(lambda *args: sys.exit(3)), "sys.exit() (or exit()) ends the whole Python program")
+
+
+@pytest.mark.parametrize("check", [check_potential_energy, check_forward_kinematics, check_state_derivative])
+def test_an_answer_whose_array_conversion_raises_is_reported(check):
+    assert_rejected(check(lambda *args: Unreadable()), "reading it as numbers raised RuntimeError: no numbers here")
+    assert_rejected(check(lambda *args: (Unreadable(), 1.0)), "cannot read")
+
+
+def test_any_base_exception_but_keyboard_interrupt_is_caught():
+    class Odd(BaseException):
+        pass
+
+    def raises_generator_exit(*args):
+        raise GeneratorExit("closed")
+
+    assert_rejected(check_mass_matrix(raises_generator_exit), "raised GeneratorExit")
+    with pytest.raises(KeyboardInterrupt):
+        check_mass_matrix(lambda *args: (_ for _ in ()).throw(KeyboardInterrupt()))
+
+
+# --- * for @ and 1-based slices ------------------------------------------------------------------
+
+def derivative_with_star(t, x, tau, arm):
+    q, dq = x[:2], x[2:]
+    C = coriolis_matrix(q, dq, arm)
+    rhs = tau - C * dq - gravity_vector(q, arm) - damping_matrix(arm) @ dq
+    ddq = np.linalg.solve(mass_matrix(q, arm), rhs)
+    return np.concatenate([dq, ddq])
+
+
+def derivative_with_star_inverse(t, x, tau, arm):
+    q, dq = x[:2], x[2:]
+    rhs = tau - coriolis_matrix(q, dq, arm) @ dq - gravity_vector(q, arm) - damping_matrix(arm) @ dq
+    ddq = np.linalg.inv(mass_matrix(q, arm)) * rhs
+    return np.concatenate([dq, ddq])
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (derivative_with_star, "`C * dq` multiplies a 2x2 matrix"),
+    (derivative_with_star_inverse, "is `@` in numpy"),
+])
+def test_star_for_matmul_in_the_state_derivative_is_named(wrong, hint):
+    assert_rejected(check_state_derivative(wrong), hint)
+
+
+@pytest.mark.parametrize("wrong", [
+    lambda q, dq, arm: 0.5 * dq * mass_matrix(q, arm) * dq,
+    lambda q, dq, arm: 0.5 * dq @ mass_matrix(q, arm) * dq,
+    lambda q, dq, arm: 0.5 * dq * mass_matrix(q, arm) @ dq,
+    lambda q, dq, arm: 0.5 * np.sum(dq * mass_matrix(q, arm) * dq),
+])
+def test_star_for_matmul_in_the_kinetic_energy_is_named(wrong):
+    assert_rejected(check_kinetic_energy(wrong), "the matrix product, MATLAB's *, is @")
+
+
+def derivative_one_based(t, x, tau, arm):
+    q, dq = x[1:3], x[3:5]
+    rhs = tau - coriolis_matrix(q, dq, arm) @ dq - gravity_vector(q, arm) - damping_matrix(arm) @ dq
+    return np.concatenate([dq, np.linalg.solve(mass_matrix(q, arm), rhs)])
+
+
+def test_a_one_based_slice_is_named_as_indexing_not_as_the_library_refusing(capsys):
+    result = check_state_derivative(derivative_one_based)
+    assert_rejected(result, "`q` in your code is x[1:3], a 1-based slice", capsys)
+    assert "refused" not in result.message
+    assert "x(1:2) is x[0:2]" in " ".join(result.message.split())
+    assert "in your code: rhs = tau - coriolis_matrix(q, dq, arm) @ dq" in " ".join(result.message.split())
+
+
+def test_shapes_are_said_in_matlab_words():
+    assert_rejected(check_potential_energy(lambda q, arm: np.array([1.0, 2.0])),
+                    "the answer is a row of 2, shape (2,) but should be a scalar")
+    assert_rejected(check_matlab_state_split(lambda x: (x[0:2].reshape(2, 1), x[2:4].reshape(2, 1))),
+                    "a column of 2 (2x1)")
+
+
+def test_correct_variants_still_pass():
+    assert_accepted(check_state_derivative(state_derivative))
+    assert_accepted(check_state_derivative(lambda t, x, tau, arm: list(state_derivative(t, x, tau, arm))))
