@@ -6,10 +6,11 @@ Each wrong answer is written as a student coming from MATLAB would write it.
 import sys
 
 import numpy as np
+from scipy.integrate import solve_ivp
 import pytest
 
 from twolink_lib import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
-from twolink_lib.checks import (check_forward_kinematics, check_kinetic_energy, check_mass_matrix,
+from twolink_lib.checks import (check_control_loop, check_forward_kinematics, check_tuning, check_kinetic_energy, check_mass_matrix,
                                 check_matlab_state_split, check_potential_energy, check_state_derivative)
 
 from test_checks import assert_accepted, assert_rejected
@@ -126,3 +127,70 @@ def test_shapes_are_said_in_matlab_words():
 def test_correct_variants_still_pass():
     assert_accepted(check_state_derivative(state_derivative))
     assert_accepted(check_state_derivative(lambda t, x, tau, arm: list(state_derivative(t, x, tau, arm))))
+
+
+# --- the control loop's torque limit binds -------------------------------------------------------
+
+def own_unclipped_pid_loop(times, q_des, x0, pid, arm):
+    """The paper's PID written out in the loop, and the torque limit forgotten."""
+    n = len(times)
+    states, torques = np.zeros((n, 4)), np.zeros((n, 2))
+    states[0] = x0
+    integral, previous = np.zeros(2), np.zeros(2)
+    for k in range(n):
+        error = q_des[k] - states[k, :2]
+        integral = integral + error * pid.dt
+        torques[k] = pid.kp * error + pid.ki * integral + pid.kd * (error - previous) / pid.dt
+        previous = error
+        if k + 1 < n:
+            states[k + 1] = solve_ivp(state_derivative, (times[k], times[k + 1]), states[k],
+                                      args=(torques[k], arm), rtol=1e-9, atol=1e-9).y[:, -1]
+    return states, torques
+
+
+def test_a_loop_without_the_torque_limit_is_rejected(capsys):
+    assert_rejected(check_control_loop(own_unclipped_pid_loop), "the torque is not clipped", capsys)
+
+
+def test_the_same_loop_with_the_limit_passes():
+    def clipped(times, q_des, x0, pid, arm):
+        states, torques = own_unclipped_pid_loop(times, q_des, x0, pid, arm)
+        return states, torques
+    # Clipping only the returned torques is not enough: the arm moved under the unclipped ones.
+    assert_rejected(check_control_loop(lambda *a: (clipped(*a)[0], np.clip(clipped(*a)[1], -1.5, 1.5))),
+                    "not yet right")
+
+
+# --- the tuning advice ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("gains, hint", [
+    (((20, 20), (0, 0), (0, 0)), "is 0 on joint"),                        # P only
+    (((20, 20), (0, 0), (2, 0.1)), "Ki is 0 on joint"),                  # PD
+    (((20, 20), (40, 40), (0, 0)), "Kd is 0 on joint"),                  # PI
+    (((20, 20), (40, 0), (2, 0.1)), "Ki is 0 on joint 2"),
+])
+def test_a_missing_term_is_added_never_called_the_edge_of_the_spec(gains, hint):
+    result = check_tuning(gains)
+    assert_rejected(result, hint)
+    flat = " ".join(result.message.split())
+    assert "Add " in flat and "accept that this spec is at the edge" not in flat
+
+
+@pytest.mark.parametrize("order", [(2, 0, 1), (1, 2, 0), (0, 2, 1)])
+def test_gains_in_the_wrong_order_are_named(order):
+    right = ((20.0, 20.0), (160.0, 80.0), (1.5, 0.1))
+    assert_rejected(check_tuning(tuple(right[k] for k in order)), "returned in the wrong order")
+
+
+def test_no_torque_limit_blamed_when_nothing_saturates():
+    for gains in (((20, 20), (160, 80), (1.5, 0.1)), ((40, 40), (160, 80), (1.5, 0.1)),
+                  ((80, 80), (160, 80), (1.5, 0.3)), ((20, 20), (20, 20), (1.5, 0.1))):
+        result = check_tuning(gains)
+        if "0.0 %    (spec" in result.message:   # no sample at the limit
+            assert "more torque than the motor has" not in " ".join(result.message.split()), result.message
+
+
+def test_the_advice_says_ahead_as_measured():
+    result = check_tuning(((20, 20), (40, 40), (2, 0.1)))
+    flat = " ".join(result.message.split())
+    assert "lags" not in flat and "ahead of its reference along the path on 75 %" in flat

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..arm import PAPER_ARM
 from ..dynamics import state_derivative
+from ..metrics import at_torque_limit
 from ..pid import PID, pid_update
 from ..scenario import PAPER_GAINS
 from ..trajectory import PAPER_PATH, joint_reference
@@ -137,11 +138,12 @@ def check_pid_step(func) -> CheckResult:
 
 
 #: The control-loop check's run: 0.4 s of the paper's path from a pose 0.05 rad
-#: and 0.1 rad off the reference, with gentle gains, so that every sample matters.
+#: and 0.1 rad off the reference, with gentle gains and a low torque limit, so that every sample
+#: matters and the limit binds.
 _LOOP_DT = 0.01
 _LOOP_SAMPLES = 41
 _LOOP_GAINS = {"kp": (20.0, 20.0), "ki": (20.0, 20.0), "kd": (0.5, 0.05)}
-_LOOP_LIMIT = 10.0
+_LOOP_LIMIT = 1.5   # N m: low enough to bind on a few samples of each joint, so that clipping is tested
 _LOOP_START = (math.pi / 2 - 0.05, 0.1, 0.0, 0.0)
 _LOOP_TOLERANCE = 0.02  # rad, rad/s and N m: solve_ivp at its default accuracy stays within 0.005
 
@@ -198,10 +200,10 @@ def _resembles_run(wrong, received, expected) -> bool:
     return distance <= _LOOP_TOLERANCE or distance < 0.25 * _run_distance(expected(), received)
 
 
-def _with_fresh_pid(loop, **switches):
+def _with_fresh_pid(loop, limit=_LOOP_LIMIT, **switches):
     """``loop`` called with a new controller each time, so that every run starts from the same state."""
     def call(times, q_des, x0, arm):
-        return loop(times, q_des, x0, PID(dt=_LOOP_DT, limit=_LOOP_LIMIT, **_LOOP_GAINS), arm, **switches)
+        return loop(times, q_des, x0, PID(dt=_LOOP_DT, limit=limit, **_LOOP_GAINS), arm, **switches)
     call.__name__ = getattr(loop, "__name__", "control_loop")
     return call
 
@@ -249,7 +251,8 @@ def check_control_loop(func) -> CheckResult:
     ...     return states, torques
     >>> result = check_control_loop(control_loop)
     control_loop: passed. Checked 41 samples (0.4 s of the paper's path, starting 0.05 rad and 0.1 rad
-      off the reference, Kp = (20, 20), Ki = (20, 20), Kd = (0.5, 0.05), limit 10 N m): every state and
+      off the reference, Kp = (20, 20), Ki = (20, 20), Kd = (0.5, 0.05), limit 1.5 N m, at the limit in 8
+      samples): every state and
       torque matches the zero-order-hold loop to 0.02 (rad, rad/s, N m), the torque computed at t_k from
       the state and the reference at t_k and held over [t_k, t_k+1].
     """
@@ -258,8 +261,13 @@ def check_control_loop(func) -> CheckResult:
     case = Case((times, q_des, np.array(_LOOP_START), PAPER_ARM),
                  "times = np.arange(41) * 0.01 (s), q_des = joint_reference(PAPER_PATH, times, PAPER_ARM), "
                  "x0 = [pi/2 - 0.05, 0.1, 0, 0], pid = PID(kp=(20, 20), ki=(20, 20), kd=(0.5, 0.05), dt=0.01, "
-                 "limit=10), arm = PAPER_ARM")
+                 f"limit={_LOOP_LIMIT:g}), arm = PAPER_ARM")
+    at_limit = int(at_torque_limit(_with_fresh_pid(_loop_variant)(*case.args)[1], _LOOP_LIMIT).sum())
     mistakes = [
+        Mistake("the torque is not clipped: the loop computes its own PID, or a PID without its limit, and its "
+                f"torque goes past the {_LOOP_LIMIT:g} N m the motors give. Use pid.step(q_des[k], states[k, :2]), "
+                "which clips, or clip your own: np.clip(u, -pid.limit, pid.limit).",
+                _with_fresh_pid(_loop_variant, limit=math.inf)),
         Mistake("the loop starts at 1: Python counts from 0, so the first sample is k = 0 (MATLAB's 1) and "
                  "the loop is `for k in range(n)`.", _with_fresh_pid(_loop_variant, first=1)),
         Mistake("the reference is read one sample late: at sample k use q_des[k], the reference at t_k "
@@ -294,7 +302,8 @@ def check_control_loop(func) -> CheckResult:
         resembles=_resembles_run,
         compare=first_difference,
         verified="Checked 41 samples (0.4 s of the paper's path, starting 0.05 rad and 0.1 rad off the "
-                 "reference, Kp = (20, 20), Ki = (20, 20), Kd = (0.5, 0.05), limit 10 N m): every state and torque "
+                 f"reference, Kp = (20, 20), Ki = (20, 20), Kd = (0.5, 0.05), limit {_LOOP_LIMIT:g} N m, at the limit in "
+                 f"{at_limit} samples): every state and torque "
                  "matches the zero-order-hold loop to 0.02 (rad, rad/s, N m), the torque computed at t_k from "
                  "the state and the reference at t_k and held over [t_k, t_k+1].",
         unknown="print states[:3] and torques[:3] next to the expected values: the first sample that differs "

@@ -18,7 +18,7 @@ from ..dynamics import mass_matrix
 from ..kinematics import jacobian
 from ..metrics import (TUNING_SPEC, ResponseMetrics, TuningSpec, at_torque_limit, circle_phase, format_metrics,
                        response_metrics)
-from ..scenario import Scenario, paper_scenario
+from ..scenario import PAPER_GAINS, Scenario, paper_scenario
 from ._diagnosis import STUDENT_FAILURES
 from ._engine import CheckResult, FAILED, PASSED, guarded, not_attempted, quietly, report
 from ._inputs import wrapped
@@ -56,11 +56,15 @@ def _joint_diagnosis(result: SimulationResult):
     hand = np.hypot(result.xe - result.xe_d, result.ye - result.ye_d)[on_circle]
     worst = int(np.argmax(hand))
     at_limit = at_torque_limit(result.tau, scenario.torque_limit)
+    # The hand error along the path's direction: > 0 where the hand is ahead of its reference.
+    tangent = np.stack([np.gradient(result.xe_d, result.t), np.gradient(result.ye_d, result.t)], axis=1)[on_circle]
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+    along = (result.xe - result.xe_d)[on_circle] * tangent[:, 0] + (result.ye - result.ye_d)[on_circle] * tangent[:, 1]
     # Sign changes of the joint error on the circle: a few per lap is tracking, many is ringing.
     reversals = np.count_nonzero(np.diff(np.sign(error), axis=0), axis=0)
     return {"rms": np.sqrt(np.mean(caused**2, axis=0)), "at_worst": caused[worst],
             "worst_time": float(result.t[on_circle][worst]), "saturated": at_limit.mean(axis=0),
-            "reversals": reversals}
+            "reversals": reversals, "ahead": float(np.mean(along > 0)), "along": float(np.mean(along))}
 
 
 def _gain_text(name, values):
@@ -87,10 +91,17 @@ def _shortfall(metrics: ResponseMetrics | None, spec: TuningSpec) -> float:
     return total
 
 
+def _moved(value: float, term: str, joint: int, factor: float) -> float:
+    """A gain moved by ``factor``; a gain of 0 is raised to a share of the paper's (half, then all of it)."""
+    if value != 0:
+        return value * factor
+    return PAPER_GAINS[term][joint] * factor / 2 if factor > 1 else 0.0
+
+
 def _trial(scenario: Scenario, spec: TuningSpec, term: str, joint: int, factor: float):
-    """Run ``scenario`` with one gain scaled: ``(new scenario, metrics or None if it diverged)``."""
+    """Run ``scenario`` with one gain moved: ``(new scenario, metrics or None if it diverged)``."""
     gains = list(getattr(scenario, term))
-    gains[joint] *= factor
+    gains[joint] = _moved(gains[joint], term, joint, factor)
     changed = dataclasses.replace(scenario, **{term: tuple(gains)})
     try:
         return changed, response_metrics(simulate(changed), spec.settle_band)
@@ -138,19 +149,28 @@ def _why(result: SimulationResult, metrics: ResponseMetrics, term: str, j: int, 
                 + ("this PID has no anti-windup)." if s.pid.anti_windup == "none"
                    else f"even with {s.pid.anti_windup} anti-windup)."))
     if term == "kp" and factor < 1:
-        return (f"Kp = {s.kp[j]:g} on joint {j + 1} asks for more torque than the motor has for errors this large "
-                f"({100 * d['saturated'][j]:.1f} % of the samples at the limit), or stiffens the loop past what its "
-                "damping holds.")
+        if saturated:
+            return (f"Kp = {s.kp[j]:g} on joint {j + 1} asks for more torque than the motor has for errors this "
+                    f"large ({100 * d['saturated'][j]:.1f} % of the samples at the limit).")
+        return (f"Kp = {s.kp[j]:g} on joint {j + 1} stiffens the loop past what its damping holds (no sample is at "
+                "the torque limit, so it is not the motor's limit).")
     if term == "kd":
         return (f"joint {j + 1} rings: its error changes sign {d['reversals'][j]} times on the circle, so its loop "
                 f"has too little damping for its gains (Kp = {s.kp[j]:g}, Ki = {s.ki[j]:g}, Kd = {s.kd[j]:g}).")
     if term == "ki":
-        return (f"on the circle the hand lags its reference; joint {j + 1} causes {1e3 * d['rms'][j]:.2f} mm RMS of "
+        return (f"on the circle the hand runs ahead of its reference along the path on {100 * d['ahead']:.0f} % of "
+                f"the samples ({1e3 * d['along']:+.2f} mm on average); joint {j + 1} causes {1e3 * d['rms'][j]:.2f} mm RMS of "
                 f"the error (joint {2 - j}: {1e3 * d['rms'][1 - j]:.2f} mm). The circle keeps changing the torque "
                 f"gravity needs, and with Ki = {s.ki[j]:g} the integral builds it up too slowly, so a proportional "
                 "error has to supply it.")
     return (f"the largest miss, {1e3 * metrics.circle_max:.2f} mm, comes at t = {d['worst_time']:.2f} s; joint {j + 1} "
             f"causes {1e3 * d['at_worst'][j]:.2f} mm of it. A stiffer joint follows a sudden change sooner.")
+
+
+_MISSING = {"kp": "without a P term nothing pulls the joint back in proportion to its error",
+            "ki": "without an I term nothing builds up the torque gravity needs on the circle, so a proportional "
+                  "error has to supply it",
+            "kd": "without a D term nothing damps the joint, and it swings about its reference"}
 
 
 def _tuning_advice(scenario: Scenario, result: SimulationResult | None, metrics: ResponseMetrics | None,
@@ -164,24 +184,28 @@ def _tuning_advice(scenario: Scenario, result: SimulationResult | None, metrics:
     before = _shortfall(metrics, spec)
     trials = [(_shortfall(m, spec), move, changed, m)
               for move in _MOVES for changed, m in [_trial(scenario, spec, *move)]]
-    score, (term, j, factor), changed, after = min(trials, key=lambda trial: trial[0])
+    adding = [trial for trial in trials if getattr(scenario, trial[1][0])[trial[1][1]] == 0 and trial[1][2] > 1
+              and not math.isinf(trial[0])]
+    score, (term, j, factor), changed, after = min(adding or trials, key=lambda trial: trial[0])
     if metrics is None and math.isinf(score):
         return ["the loop went unstable, which a sampled PID does when its gains are too high for dt, and no "
                 "single gain halved fixes it: go back to gains that ran and raise one at a time, by less; large "
                 "Kd and Ki are the usual culprits."]
-    if not score < before:
+    if not adding and not score < before:
         return ["no single gain, halved, doubled or moved by a fifth, brings this run closer to the spec: each "
                 "such move makes another bound worse by more than it helps. Move two gains together (for example "
                 "less Kd on the joint at its limit with more Kp or Ki on it), or accept that this spec is at the "
                 "edge of what these gains can do."]
     name = _TERM_NAMES[term]
-    verb = "Lower" if factor < 1 else "Raise"
+    verb = "Lower" if factor < 1 else "Raise" if getattr(scenario, term)[j] != 0 else "Add"
     move = (f"{verb} {name} on joint {j + 1} (now {getattr(scenario, term)[j]:g}; try "
             f"{getattr(changed, term)[j]:g}).")
     on_circle = metrics is not None and (spec.misses("circle_rms", metrics.circle_rms)
                                          or spec.misses("circle_max", metrics.circle_max)
                                          or spec.misses("saturation", metrics.saturation))
-    if result is None:
+    if adding:
+        why = f"{name} is 0 on joint {j + 1}: {_MISSING[term]}."
+    elif result is None:
         why = "with these gains the loop diverges; a sampled PID does when a gain is too high for dt."
     elif on_circle:
         why = _why(result, metrics, term, j, factor)
@@ -192,6 +216,36 @@ def _tuning_advice(scenario: Scenario, result: SimulationResult | None, metrics:
         why = "the hand creeps towards the dwell point, too slowly for the settling bound."
     return [f"{why} {move}",
             f"{format_metrics(metrics, 'brief')} now; with that one change: {format_metrics(after, 'brief')}."]
+
+
+_ORDERS = ((0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
+_ROLES = ("kp", "ki", "kd")
+
+
+def _order_mistake(scenario: Scenario, gains, spec: TuningSpec) -> str:
+    """Say so when the three gains were returned in another order than (kp, ki, kd), or "".
+
+    Named only when reading them in another order meets the spec, or runs
+    where the order given diverges.
+    """
+    def shortfall(kp, ki, kd):
+        try:
+            changed = dataclasses.replace(scenario, kp=kp, ki=ki, kd=kd)
+            return _shortfall(response_metrics(simulate(changed), spec.settle_band), spec)
+        except (ValueError, SimulationError):
+            return math.inf
+    given = shortfall(*gains)
+    if given == 0:
+        return ""
+    for order in _ORDERS:
+        # order[i] is where the gain meant as _ROLES[i] was returned
+        after = shortfall(*(gains[k] for k in order))
+        if after == 0 or (math.isinf(given) and not math.isinf(after)):
+            returned = ", ".join(_ROLES[order.index(i)] for i in range(3))
+            return (f"the gains look returned in the wrong order: read as ({returned}) they "
+                    f"{'meet the spec' if after == 0 else 'run without diverging'}. The check (and the library) "
+                    "reads them as `return kp, ki, kd`: proportional, integral, derivative.")
+    return ""
 
 
 def _resolve_gains(gains):
@@ -216,8 +270,8 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
     divergence and saturation are weighed together; the reason is read off the
     run: chatter (a Kd above the joint's effective inertia over dt), the kick
     at the stretched start, an I term that makes the joint swing and wind up,
-    a P term asking for more torque than the motor has, ringing, a lagging
-    circle or a late miss. The metrics with that one change are printed too.
+    a P term asking for more torque than the motor has, ringing, a term left at
+    zero, or a late miss; gains returned in another order than (kp, ki, kd) are named as such. The metrics with that one change are printed too.
 
     Parameters
     ----------
@@ -243,10 +297,11 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
       overshoot at dwell:    2.93 mm   (not in the spec)
       settling (1 mm):       0.25 s    (not in the spec)
       peak torque:          10.00 N m  (limit 10 N m)
-      what to move:       on the circle the hand lags its reference; joint 1 causes 2.17 mm RMS of the
-                          error (joint 2: 1.02 mm). The circle keeps changing the torque gravity needs,
-                          and with Ki = 40 the integral builds it up too slowly, so a proportional error
-                          has to supply it. Raise Ki on joint 1 (now 40; try 80).
+      what to move:       on the circle the hand runs ahead of its reference along the path on 75 % of
+                          the samples (+1.12 mm on average); joint 1 causes 2.17 mm RMS of the error
+                          (joint 2: 1.02 mm). The circle keeps changing the torque gravity needs, and with
+                          Ki = 40 the integral builds it up too slowly, so a proportional error has to
+                          supply it. Raise Ki on joint 1 (now 40; try 80).
       trying it:          circle RMS 2.76 mm, max 4.70 mm, 0.1 % saturated now; with that one change:
                           circle RMS 1.99 mm, max 3.17 mm, 0.1 % saturated.
     """
@@ -265,6 +320,7 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
     except ValueError as error:
         return report(task, FAILED, f"these gains cannot be used: {error}")
     where = "the paper's run" if scenario is None else "your scenario"
+    order = _order_mistake(base, (kp, ki, kd), spec)
     heading = f"{_gain_text('Kp', run.kp)}, {_gain_text('Ki', run.ki)}, {_gain_text('Kd', run.kd)} on {where}"
     try:
         result = simulate(run)
@@ -277,6 +333,8 @@ def check_tuning(gains, spec: TuningSpec = TUNING_SPEC, scenario: Scenario | Non
     details = [(name, text) for name, _, text in rows]
     if all(ok for _, ok, _ in rows):
         return report(task, PASSED, f"{heading} meets every bound of the spec:", details)
+    if order:
+        return report(task, FAILED, f"{heading}:", [*details, ("likely cause", order)])
     advice = _tuning_advice(run, result, metrics, spec)
     details += [("what to move", advice[0]), *[("trying it", text) for text in advice[1:]]]
     return report(task, FAILED, f"{heading}:", details)
