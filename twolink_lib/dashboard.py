@@ -42,6 +42,21 @@ T_FINAL = paper_scenario().t_final
 #: Sample times the dashboard offers, in s: each a whole number of samples in ``T_FINAL``.
 SAMPLE_TIMES = (0.001, 0.002, 0.005, 0.01, 0.02, 0.025, 0.05)
 
+#: The fast engine's longest RK4 step in s: 8 substeps of the paper's 10 ms, which keep it within
+#: 1e-6 rad of a tight reference on the paper's run. Held at every sample time the dashboard
+#: offers (at 50 ms, 8 substeps would give about 4e-5 rad; 40 give about 6e-8 rad).
+LONGEST_RK4_STEP = 0.01 / 8
+
+
+def substeps_for(dt: float) -> int:
+    """RK4 substeps per control interval that keep each step within :data:`LONGEST_RK4_STEP`, at least 8.
+
+    >>> substeps_for(0.01), substeps_for(0.001), substeps_for(0.05)
+    (8, 8, 40)
+    """
+    return max(8, math.ceil(dt / LONGEST_RK4_STEP - 1e-9))
+
+
 #: Slider ranges ``(min, max, step)`` per gain, per joint (joint 2's arm is light, so its Kd is small).
 GAIN_RANGES = {"kp1": (0.0, 150.0, 0.5), "kp2": (0.0, 150.0, 0.5),
                "ki1": (0.0, 400.0, 1.0), "ki2": (0.0, 400.0, 1.0),
@@ -198,7 +213,7 @@ def run_dashboard_model(values: dict, last: DashboardState | None = None) -> Das
     else:
         last_good = None if last is None else last.result
         try:
-            result, previous = simulate(scenario), last_good
+            result, previous = simulate(scenario, substeps=substeps_for(scenario.dt)), last_good
             message, diverged = metrics_line(result), False
         except (SimulationError, UnreachableTargetError) as error:
             result, previous = last_good, None if last is None else last.previous

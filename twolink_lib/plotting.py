@@ -27,6 +27,8 @@ ACTUAL_STYLE = {"color": "tab:blue", "linestyle": "-", "linewidth": 1.5}
 
 #: Joint 2's pair of colours in plots of both joints (joint 1 keeps the paper's red and blue).
 JOINT2_DESIRED_COLOUR, JOINT2_ACTUAL_COLOUR = "tab:orange", "tab:green"
+#: Each joint's colour wherever one line stands for one joint (actual angles, torques).
+JOINT_COLOURS = (ACTUAL_STYLE["color"], JOINT2_ACTUAL_COLOUR)
 
 #: Width and height in inches of the three-panel figure.
 PAPER_FIGURE_SIZE = (15, 4.2)
@@ -53,8 +55,7 @@ def plot_joint_angles(result, ax=None):
     """
     ax = _axes(ax)
     lines = []
-    colours = ((DESIRED_STYLE["color"], ACTUAL_STYLE["color"]), (JOINT2_DESIRED_COLOUR, JOINT2_ACTUAL_COLOUR))
-    for j, (desired, actual) in enumerate(colours):
+    for j, (desired, actual) in enumerate(zip((DESIRED_STYLE["color"], JOINT2_DESIRED_COLOUR), JOINT_COLOURS)):
         lines += ax.plot(result.t, result.q_des[:, j], label=fr"$\theta_{j + 1}$ desired",
                          **{**DESIRED_STYLE, "color": desired})
         lines += ax.plot(result.t, result.q[:, j], label=fr"$\theta_{j + 1}$ actual",
@@ -74,7 +75,9 @@ def plot_torques(result, ax=None, show_limits: bool = True):
         ``[tau1, tau2]``.
     """
     ax = _axes(ax)
-    lines = [ax.step(result.t, result.tau[:, j], where="post", label=fr"$\tau_{j + 1}$")[0] for j in range(2)]
+    # Each joint in its actual-angle colour, so a joint looks the same in every panel.
+    lines = [ax.step(result.t, result.tau[:, j], where="post", label=fr"$\tau_{j + 1}$", color=colour)[0]
+             for j, colour in enumerate(JOINT_COLOURS)]
     limit = result.scenario.torque_limit
     if show_limits and np.isfinite(limit):
         for sign in (-1, 1):
