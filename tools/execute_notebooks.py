@@ -3,7 +3,10 @@
 Used by `make notebooks` for the lessons and the solutions, which are
 committed executed so that nbval can compare real results. Each notebook runs
 in its own folder; nothing is written unless the whole notebook succeeded, so
-a failing cell never leaves a half-executed file behind. Saved files are
+a failing cell never leaves a half-executed file behind. A solution notebook
+must also pass its own checks: if any graded cell (nbgrader ``grade: true``)
+scores less than its points, nothing is saved and the command fails, naming
+the cell. Saved files are
 deterministic: execution counts from 1, no timings, no widget state, output
 streams merged, widget views numbered.
 
@@ -60,12 +63,37 @@ def merge_streams(outputs: list) -> list:
     return merged
 
 
+class CheckNotPassed(Exception):
+    """A solution's graded cell did not give full marks."""
+
+
+def failed_checks(notebook: nbformat.NotebookNode) -> list[str]:
+    """The grade ids of graded cells whose last result is not their full points."""
+    failed = []
+    for cell in notebook.cells:
+        grading = cell.metadata.get("nbgrader", {})
+        if cell.cell_type != "code" or not grading.get("grade"):
+            continue
+        results = [output["data"]["text/plain"] for output in cell.outputs if "text/plain" in output.get("data", {})]
+        try:
+            full = bool(results) and float(results[-1]) >= float(grading.get("points", 1))
+        except ValueError:   # the cell's last value is not a score
+            full = False
+        if not full:
+            failed.append(grading.get("grade_id", f"cell {notebook.cells.index(cell)}"))
+    return failed
+
+
 def execute(path: Path) -> float:
     notebook = nbformat.read(path, as_version=4)
     start = time.perf_counter()
     NotebookClient(notebook, timeout=TIMEOUT, kernel_name="python3",
                    resources={"metadata": {"path": str(path.parent)}}).execute()
     elapsed = time.perf_counter() - start
+    failed = failed_checks(notebook)
+    if failed:
+        raise CheckNotPassed(f"these checks do not give full marks on the solution: {', '.join(failed)}; "
+                             "a solution must pass every check of its own exercise")
     clean(notebook)
     nbformat.write(notebook, path)
     return elapsed
