@@ -53,16 +53,44 @@ def test_there_is_one_solution_per_lesson_from_01_to_06():
                                            "04_closed_loop_pid", "05_pid_tuning", "06_matlab_vs_python"]
 
 
+def committed_exercise(name):
+    """The committed bytes of exercises/<name>, or None outside git or when HEAD does not hold it."""
+    try:
+        shown = subprocess.run(["git", "show", f"HEAD:./{name}"], cwd=ROOT / "exercises", capture_output=True)
+    except FileNotFoundError:
+        return None
+    return shown.stdout if shown.returncode == 0 else None
+
+
 def test_regenerating_gives_exactly_the_committed_exercises(tmp_path):
+    """Judged on what is committed: a student's edits in exercises/ are their work, not a stale file.
+
+    Where the working copy of an exercise differs from HEAD (someone is working
+    the exercise), the committed version is compared; outside git, where there
+    is nothing committed to fall back on, edited exercises are skipped by name.
+    """
     assert make_exercises.main(["--solutions", str(ROOT / "solutions"), "--exercises", str(tmp_path)]) == 0
     generated = sorted(p.name for p in tmp_path.glob("*.ipynb"))
     tracked = subprocess.run(["git", "ls-files", "*.ipynb"], cwd=ROOT / "exercises", capture_output=True, text=True)
     committed = sorted(Path(name).name for name in tracked.stdout.split()) if tracked.returncode == 0 else \
         sorted(p.name for p in (ROOT / "exercises").glob("*.ipynb"))
     assert generated == committed == [p.name for p in SOLUTIONS]
-    stale = [name for name in generated
-             if (tmp_path / name).read_bytes() != (ROOT / "exercises" / name).read_bytes()]
-    assert not stale, f"exercises/ is out of date with solutions/ for {stale}: run `make exercises` and commit"
+    stale, edited = [], []
+    for name in generated:
+        new = (tmp_path / name).read_bytes()
+        working = (ROOT / "exercises" / name).read_bytes()
+        if new == working:
+            continue
+        in_git = committed_exercise(name)
+        if in_git is None:
+            edited.append(name)
+        elif in_git != new:
+            stale.append(name)
+    assert not stale, (f"the committed exercises/ is out of date with solutions/ for {stale}: regenerate and "
+                       "commit them (if you have edited those exercises yourself, make exercises will first "
+                       "ask you to keep your work aside)")
+    if edited:
+        pytest.skip(f"not judged, edited and nothing committed to compare with: {', '.join(edited)}")
 
 
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda p: p.stem)
@@ -209,6 +237,68 @@ def test_outside_git_an_edited_exercise_is_not_overwritten(tmp_path, capsys):
     before = exercise.read_bytes()
     code, said = run_tool(tmp_path, capsys)
     assert code == 1 and exercise.read_bytes() == before and "not committed to git" in said
+
+
+def test_the_sync_test_judges_the_committed_exercise_when_a_student_edits_it(course_copy, monkeypatch):
+    """A student who works an exercise and runs `make test` is not told to run a command that refuses."""
+    edit_title(course_copy / "exercises" / "02_kinematics.ipynb", "# my answers")
+    monkeypatch.setattr(sys.modules[__name__], "ROOT", course_copy)
+    test_regenerating_gives_exactly_the_committed_exercises(course_copy / "fresh")
+
+
+@pytest.mark.parametrize("how", ["assume-unchanged", "skip-worktree"])
+def test_an_edit_hidden_by_git_flags_is_never_overwritten(course_copy, capsys, how):
+    exercise = course_copy / "exercises" / "02_kinematics.ipynb"
+    git(course_copy, "update-index", f"--{how}", "exercises/02_kinematics.ipynb")
+    edit_title(exercise, "# my answers, hidden from git status")
+    edit_title(course_copy / "solutions" / "02_kinematics.ipynb", "# a new title")
+    before = exercise.read_bytes()
+    code, said = run_tool(course_copy, capsys)
+    assert code == 1 and exercise.read_bytes() == before
+    assert "02_kinematics.ipynb has changes that are not committed" in said
+
+
+def test_an_exercise_that_is_a_symlink_is_refused_not_followed(course_copy, capsys):
+    outside = course_copy / "elsewhere.ipynb"
+    outside.write_text("my notes\n")
+    exercise = course_copy / "exercises" / "02_kinematics.ipynb"
+    exercise.unlink()
+    exercise.symlink_to(outside)
+    code, said = run_tool(course_copy, capsys)
+    assert code == 1 and outside.read_text() == "my notes\n" and exercise.is_symlink()
+    assert "02_kinematics.ipynb is a symbolic link" in said
+
+
+@pytest.mark.parametrize("damage, problem", [
+    ("", "the file is empty"),
+    ("{ not json", "is not a valid notebook"),
+    ("no end", "with no ### END SOLUTION after it"),
+    ("no regions", "no ### BEGIN SOLUTION ... ### END SOLUTION region"),
+])
+def test_a_malformed_solution_is_named_with_its_problem(course_copy, capsys, damage, problem):
+    solution = course_copy / "solutions" / "03_open_loop_simulation.ipynb"
+    if damage in ("no end", "no regions"):
+        notebook = nbformat.read(solution, as_version=4)
+        for cell in notebook.cells:
+            lines = cell.source.splitlines()
+            cell.source = "\n".join(line for line in lines if "END SOLUTION" not in line
+                                    and (damage == "no end" or "BEGIN SOLUTION" not in line))
+        nbformat.write(notebook, solution)
+    else:
+        solution.write_text(damage)
+    before = {p: p.read_bytes() for p in (course_copy / "exercises").glob("*.ipynb")}
+    code, said = run_tool(course_copy, capsys)
+    assert code == 1 and "Traceback" not in said
+    assert "03_open_loop_simulation.ipynb" in said and problem in said
+    assert {p: p.read_bytes() for p in (course_copy / "exercises").glob("*.ipynb")} == before
+
+
+def test_git_missing_is_a_clear_message(course_copy, capsys, monkeypatch):
+    exercise = course_copy / "exercises" / "02_kinematics.ipynb"
+    edit_title(exercise, "# my answers")
+    monkeypatch.setenv("PATH", str(course_copy / "no-such-folder"))
+    code, said = run_tool(course_copy, capsys)
+    assert code == 1 and "git is not installed (or not on PATH)" in said and "Traceback" not in said
 
 
 # --- nbgrader, as an instructor uses it ------------------------------------------------------

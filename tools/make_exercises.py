@@ -10,10 +10,14 @@ language, cell tags and nbgrader's cell metadata), so the same solutions
 always give byte-identical exercises.
 
 Safety first: an exercise notebook is overwritten only if git can give it
-back. Before anything is written, every target is checked; if one has changes
-that are not committed (staged or not), or is not tracked by git and differs
-from what would be generated, nothing is written at all and the command exits
-with status 1, naming the file and how to keep the work.
+back. Before anything is written, every target is checked; if one differs
+from its committed version (its contents are compared with HEAD, so an
+exercise marked `assume-unchanged` or `skip-worktree` is judged by what it
+holds, not by git's flags), has staged changes, is not tracked by git and
+differs from what would be generated, or is a symbolic link (never followed),
+nothing is written at all and the command exits with status 1, naming the
+file and how to keep the work. A malformed solution notebook, or git missing,
+is named in one clear message, without a traceback.
 
 Usage: python tools/make_exercises.py [--solutions DIR] [--exercises DIR]
 """
@@ -37,12 +41,59 @@ KEPT_CELL_METADATA = ("tags", "nbgrader")
 KERNELSPEC = {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}
 
 
+class Refusal(Exception):
+    """A problem the user must fix before anything is written; its message says what and where."""
+
+
+def _check_markers(solution: Path, notebook) -> None:
+    """Every ``### BEGIN SOLUTION`` closed by an ``### END SOLUTION`` in the same cell, and at least one."""
+    regions = 0
+    for index, cell in enumerate(notebook.cells):
+        open_region = False
+        for number, line in enumerate(cell.source.splitlines(), start=1):
+            if "### BEGIN SOLUTION" in line:
+                if open_region:
+                    raise Refusal(f"{shown(solution)}: cell {index + 1} ({cell.get('id', '?')}) opens a second "
+                                  f"### BEGIN SOLUTION on its line {number} before the first one is closed.")
+                open_region = True
+            elif "### END SOLUTION" in line:
+                if not open_region:
+                    raise Refusal(f"{shown(solution)}: cell {index + 1} ({cell.get('id', '?')}) has an "
+                                  f"### END SOLUTION on its line {number} without a ### BEGIN SOLUTION before it.")
+                open_region = False
+                regions += 1
+        if open_region:
+            raise Refusal(f"{shown(solution)}: cell {index + 1} ({cell.get('id', '?')}) has a ### BEGIN SOLUTION "
+                          "with no ### END SOLUTION after it in the same cell.")
+    if regions == 0:
+        raise Refusal(f"{shown(solution)}: no ### BEGIN SOLUTION ... ### END SOLUTION region, so the exercise "
+                      "would hold no task.")
+
+
+def read_solution(solution: Path):
+    """The solution notebook, or a :class:`Refusal` naming the file and what is wrong with it."""
+    if solution.is_symlink():
+        raise Refusal(f"{shown(solution)}: is a symbolic link; make exercises reads only real solution files.")
+    text = solution.read_text(encoding="utf-8")
+    if not text.strip():
+        raise Refusal(f"{shown(solution)}: the file is empty (0 notebook cells): restore it with "
+                      f"git checkout -- {shown(solution)}.")
+    try:
+        notebook = nbformat.reads(text, as_version=4)
+        nbformat.validate(notebook)
+    except Exception as error:  # nbformat raises several kinds; all mean "not a notebook"
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise Refusal(f"{shown(solution)}: is not a valid notebook ({type(error).__name__}: {first}).") from None
+    _check_markers(solution, notebook)
+    return notebook
+
+
 def exercise_text(solution: Path) -> str:
     """The exercise notebook generated from ``solution``, as the exact text to write."""
     config = Config()
     config.NotebookExporter.preprocessors = [ClearSolutions, ClearOutputPreprocessor]
     config.ClearSolutions.enforce_metadata = False
-    notebook = nbformat.read(solution, as_version=4)
+    notebook = read_solution(solution)
     cleared, _ = NotebookExporter(config=config).from_notebook_node(notebook)
     exercise = nbformat.reads(cleared, as_version=4)
     exercise.metadata = nbformat.NotebookNode(kernelspec=KERNELSPEC, language_info={"name": "python"})
@@ -57,11 +108,18 @@ def exercise_text(solution: Path) -> str:
 
 
 def _git(folder: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["git", *args], cwd=folder, capture_output=True, text=True)
+    try:
+        return subprocess.run(["git", *args], cwd=folder, capture_output=True, text=True)
+    except FileNotFoundError:
+        raise Refusal("git is not installed (or not on PATH): make exercises needs it to tell whether an exercise "
+                      "holds work that is not committed, so nothing was written. Install git, or regenerate into "
+                      "an empty folder: python tools/make_exercises.py --exercises NEW_FOLDER") from None
 
 
 def unsafe_to_overwrite(target: Path, new_text: str) -> str:
     """Why writing ``new_text`` to ``target`` could lose work, or "" when git can give the file back."""
+    if target.is_symlink():
+        return "is a symbolic link: make exercises never writes through a link; replace it with a real file"
     if not target.exists() or target.read_text(encoding="utf-8") == new_text:
         return ""
     folder = target.parent
@@ -72,6 +130,10 @@ def unsafe_to_overwrite(target: Path, new_text: str) -> str:
     if status.returncode != 0:
         return f"could not be checked with git ({status.stderr.strip()})"
     if status.stdout.strip():
+        return "has changes that are not committed"
+    # git's flags (assume-unchanged, skip-worktree) can hide an edit from `git status`: compare contents.
+    committed = subprocess.run(["git", "show", f"HEAD:./{target.name}"], cwd=folder, capture_output=True)
+    if committed.returncode != 0 or committed.stdout != target.read_bytes():
         return "has changes that are not committed"
     return ""
 
@@ -110,8 +172,12 @@ def main(arguments: list[str]) -> int:
     if not solutions:
         print(f"no solution notebooks in {options.solutions}/", file=sys.stderr)
         return 1
-    planned = [(options.exercises / path.name, exercise_text(path)) for path in solutions]
-    problems = [(target, reason) for target, text in planned if (reason := unsafe_to_overwrite(target, text))]
+    try:
+        planned = [(options.exercises / path.name, exercise_text(path)) for path in solutions]
+        problems = [(target, reason) for target, text in planned if (reason := unsafe_to_overwrite(target, text))]
+    except Refusal as refused:
+        print(f"make exercises stopped, nothing was written: {refused}", file=sys.stderr)
+        return 1
     if problems:
         print(refusal(problems), file=sys.stderr)
         return 1
