@@ -25,7 +25,8 @@ re-exported here for the exercise's locked cells), and :func:`check_tuning`
 says which gain to move and why.
 
 Where things are: ``_engine`` (the result type, the report, the comparison
-loop and mistake recognition), ``_inputs`` (the inputs and hints several
+loop and mistake recognition), ``_diagnosis`` (reading a failed call: the student's line, `*` for `@`,
+1-based slices, shapes in words, inputs changed in place), ``_inputs`` (the inputs and hints several
 checks share), and one module per lesson, ``lesson01`` to ``lesson06``.
 
 Conventions are the library's: radians, ``theta2`` relative to link 1, state
