@@ -194,3 +194,4 @@ def test_the_advice_says_ahead_as_measured():
     result = check_tuning(((20, 20), (40, 40), (2, 0.1)))
     flat = " ".join(result.message.split())
     assert "lags" not in flat and "ahead of its reference along the path on 75 %" in flat
+
