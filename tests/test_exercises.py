@@ -7,7 +7,6 @@ folder, as an instructor would.
 """
 
 import csv
-import importlib.util
 import json
 import os
 import re
@@ -19,19 +18,11 @@ from pathlib import Path
 import nbformat
 import pytest
 
+from tools import make_exercises
+
 ROOT = Path(__file__).resolve().parent.parent
 SOLUTIONS = sorted((ROOT / "solutions").glob("*.ipynb"))
 BEGIN, END = "### BEGIN SOLUTION", "### END SOLUTION"
-
-
-def load_tool():
-    spec = importlib.util.spec_from_file_location("make_exercises", ROOT / "tools" / "make_exercises.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-make_exercises = load_tool()
 
 
 def solution_regions(cell):

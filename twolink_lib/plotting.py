@@ -14,7 +14,7 @@ import numpy as np
 from .arm import ArmParams
 from .kinematics import forward_kinematics
 
-__all__ = ["plot_joint_angles", "plot_torques", "plot_path", "plot_paper_figures", "draw_arm",
+__all__ = ["plot_joint_angles", "plot_torques", "plot_path", "plot_paper_figures", "draw_arm", "animate",
            "arm_points", "DESIRED_STYLE", "ACTUAL_STYLE"]
 
 #: Widths of the three panels (joint angles, torques, path): the path panel is
@@ -177,3 +177,105 @@ def draw_arm(q, arm: ArmParams, ax=None, **style):
     (line,) = ax.plot(points[:, 0], points[:, 1], **style)
     ax.set_aspect("equal")
     return line
+
+
+#: What :func:`animate` draws by default: 50 frames over the run, 10 per second of playback.
+ANIMATION_FRAMES = 50
+
+
+def animate(result, frames: int = ANIMATION_FRAMES, fps: int = 10, size: float = 3.6, dpi: int = 72):
+    """The arm moving along its run, as a self-contained HTML animation (play, pause, step, scrub).
+
+    Draws the desired path (dotted red), the hand's trace so far (blue), the
+    arm at each frame's time and a red dot where the hand should be then.
+    Frames are taken every ``stride = ceil(n / frames)`` samples. The HTML is
+    matplotlib's JavaScript player with every frame embedded as a PNG: it
+    needs no network and no live kernel, so it plays in a saved notebook, in
+    Voilà and offline. Its size grows with ``frames``, ``size`` and ``dpi``:
+    the defaults (50 frames of 3.6 x 3.6 in at 72 dpi) give about 1 MB.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    frames : int
+        Largest number of frames, 2 to 500.
+    fps : int
+        Playback speed in frames per second, 1 to 60.
+    size : float
+        Width and height of the square figure in inches.
+    dpi : int
+        Resolution of the embedded frames.
+
+    Returns
+    -------
+    str
+        An HTML fragment; in a notebook show it with ``IPython.display.HTML``.
+
+    Examples
+    --------
+    >>> from twolink_lib import paper_scenario, simulate
+    >>> page = animate(simulate(paper_scenario()), frames=3, size=1.0, dpi=20)
+    >>> page.count("data:image/png;base64"), "https://" in page
+    (3, False)
+    """
+    from matplotlib import animation
+    from matplotlib.figure import Figure
+
+    from ._validation import count, positive_number
+
+    frames = count("frames", frames, minimum=2, maximum=500)
+    fps = count("fps", fps, minimum=1, maximum=60)
+    size = positive_number("size", size, allowed="a figure size in inches, a finite number > 0")
+    dpi = count("dpi", dpi, minimum=10, maximum=300)
+    stride = max(1, -(-result.t.size // frames))
+    shown = np.arange(0, result.t.size, stride)
+    arm = result.scenario.arm
+    # A bare Figure: no pyplot, so the caller's backend and open figures are left alone.
+    figure = Figure(figsize=(size, size), dpi=dpi, layout="constrained")
+    ax = figure.subplots()
+    ax.plot(result.xe_d, result.ye_d, **{**DESIRED_STYLE, "linewidth": 1.2})
+    (trace,) = ax.plot([], [], color=ACTUAL_STYLE["color"], linewidth=1.2)
+    links = draw_arm(result.q[0], arm, ax=ax, linewidth=3, markersize=5)
+    (target,) = ax.plot([], [], "o", color=DESIRED_STYLE["color"], markersize=4)
+    clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize="small")
+    reach = arm.L1 + arm.L2
+    ax.set(xlim=(-reach, reach), ylim=(-reach, reach), aspect="equal", xticks=[], yticks=[])
+
+    def draw(k):
+        trace.set_data(result.xe[:k + 1], result.ye[:k + 1])
+        links.set_data(*arm_points(result.q[k], arm).T)
+        target.set_data([result.xe_d[k]], [result.ye_d[k]])
+        clock.set_text(f"t = {result.t[k]:.2f} s")
+        return trace, links, target, clock
+
+    player = animation.FuncAnimation(figure, draw, frames=shown, interval=1000 / fps, blit=False)
+    return _offline(player.to_jshtml(fps=fps, default_mode="once"))
+
+
+# matplotlib's player draws its buttons with Font Awesome icons fetched from a CDN; these
+# characters need no network.
+_BUTTON_SYMBOLS = {"fa fa-minus": "\u2212", "fa fa-fast-backward": "\u23ee", "fa fa-step-backward": "\u25c2",
+                   "fa fa-play fa-flip-horizontal": "\u25c0", "fa fa-pause": "\u23f8", "fa fa-play": "\u25b6",
+                   "fa fa-step-forward": "\u25b8", "fa fa-fast-forward": "\u23ed", "fa fa-plus": "+"}
+
+
+def _offline(page: str) -> str:
+    """The player's HTML without the CDN stylesheet, and with an id that depends only on the frames.
+
+    matplotlib names the player after a random UUID; naming it after a hash
+    of its content makes the same run give the same bytes, so a saved
+    notebook does not change when it is executed again.
+    """
+    import hashlib
+    import re
+
+    page = re.sub(r"<link rel=\"stylesheet\"\s+href=\"https://[^\"]*font-awesome[^\"]*\">\s*", "", page)
+    for icon, symbol in _BUTTON_SYMBOLS.items():
+        page = page.replace(f'<i class="{icon}"></i>', symbol)
+    # The ids are uuid4 hex strings glued to element names such as "anim" or "_anim_slider".
+    random_ids = re.compile(r"(?<=[g-zG-Z_])[0-9a-f]{32}(?![0-9A-Za-z])")
+    ids = sorted(set(random_ids.findall(page)))
+    digest = hashlib.sha256(random_ids.sub("", page).encode()).hexdigest()
+    for number, old in enumerate(ids):
+        page = page.replace(old, hashlib.sha256(f"{digest}{number}".encode()).hexdigest()[:32])
+    return page
