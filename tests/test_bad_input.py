@@ -137,7 +137,7 @@ BAD_SETTINGS = [
     ("Scenario", {"dt": 0.003}, ["whole number of samples of dt = 0.003 s", "3333.33"]),
     ("Scenario", {"torque_limit": 0.0}, ["Scenario.torque_limit = 0.0", "> 0 N m", "math.inf for no limit"]),
     ("Scenario", {"torque_limit": math.nan}, ["Scenario.torque_limit = nan", "finite"]),
-    ("Scenario", {"initial_state": (0.0, 0.0, 0.0)}, ["Scenario.initial_state", "four numbers"]),
+    ("Scenario", {"initial_state": (0.0, 0.0, 0.0)}, ["Scenario.initial_state", "four finite numbers"]),
     ("Scenario", {"initial_state": (math.nan, 0.0, 0.0, 0.0)}, ["Scenario.initial_state", "finite"]),
     ("Scenario", {"elbow": "left"}, ["Scenario.elbow = 'left'", "'down'", "'up'"]),
     ("Scenario", {"kp": (1.0, 2.0, 3.0)}, ["Scenario.kp", "one gain per joint"]),
@@ -344,3 +344,248 @@ def test_singular_configurations_give_finite_model_quantities(theta2, arm):
 def test_the_paper_start_is_singular_but_the_run_is_finite():
     result = simulate(paper_scenario())
     assert np.isfinite(result.q).all() and np.isfinite(result.q_des).all() and np.isfinite(result.tau).all()
+
+
+# --- issue 11: one rule for what a number is, on every field and argument ------------------
+# The rule (twolink_lib/_validation.py): finite real numbers, Python or NumPy, integer or float of
+# any width are accepted; text, booleans (Python and NumPy), complex numbers, dicts and None are
+# refused with the field's name.
+
+NOT_NUMBERS = {"text": "20", "bool": True, "numpy-bool": np.True_, "complex": np.complex128(0.3 + 0j),
+               "dict": {"a": 1}, "None": None}
+NUMPY_NUMBERS = {"float32": np.float32(0.5), "int8": np.int8(1), "float16": np.float16(0.5), "uint16": np.uint16(2)}
+
+
+def build_scenario(**changes):
+    return replace(paper_scenario(), **changes)
+
+
+def build_path(**changes):
+    return LineDwellCircle(**changes)
+
+
+def build_arm(**changes):
+    return replace(PAPER_ARM, **changes)
+
+
+def build_simulate(**options):
+    return simulate(replace(paper_scenario(), t_final=0.05), engine="reference", **options)
+
+
+def build_batch(**gains):
+    from twolink_lib import simulate_batch
+
+    return simulate_batch(replace(paper_scenario(), t_final=0.05), **{"kp": [20, 20], "ki": [40, 40],
+                                                                      "kd": [2, 0.1], **gains})
+
+
+def build_step(**values):
+    return paper_pid().step(**{"setpoint": [0.1, 0.1], "measured": [0.0, 0.0], **values})
+
+
+#: (builder, field, how a bad number is placed in it, the label the message must name)
+NUMBER_FIELDS = (
+    [(build_scenario, name, lambda v, n=name: {n: v}, f"Scenario.{name}") for name in ("dt", "t_final", "torque_limit")]
+    + [(build_scenario, name, lambda v, n=name: {n: (20.0, v)}, f"Scenario.{name}") for name in ("kp", "ki", "kd")]
+    + [(build_scenario, "initial_state", lambda v: {"initial_state": (v, 0.0, 0.0, 0.0)}, "Scenario.initial_state")]
+    + [(build_path, name, lambda v, n=name: {n: (v, 0.2)}, f"LineDwellCircle.{name}") for name in ("start", "centre")]
+    + [(build_path, name, lambda v, n=name: {n: v}, f"LineDwellCircle.{name}")
+       for name in ("radius", "line_end", "circle_start", "period", "start_angle")]
+    + [(build_arm, name, lambda v, n=name: {n: v}, f"ArmParams.{name}")
+       for name in ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g", "I1", "I2")]
+    + [(paper_pid, name, lambda v, n=name: {n: [v, 1.0]}, name) for name in ("kp", "ki", "kd")]
+    + [(paper_pid, "dt", lambda v: {"dt": v}, "dt"), (paper_pid, "limit", lambda v: {"limit": v}, "limit"),
+       (paper_pid, "limit-list", lambda v: {"limit": [10.0, v]}, "limit")]
+    + [(PIDOptions, name, lambda v, n=name: {n: v}, f"PIDOptions.{name}")
+       for name in ("derivative_filter", "tracking_gain")]
+    + [(build_simulate, name, lambda v, n=name: {n: v}, name) for name in ("rtol", "atol")]
+    + [(build_batch, name, lambda v, n=name: {n: [[20.0, v]]}, name) for name in ("kp", "ki", "kd")]
+    + [(build_step, name, lambda v, n=name: {n: [v, 0.0]}, name) for name in ("setpoint", "measured")]
+)
+FIELD_IDS = [f"{builder.__name__}.{name}" for builder, name, _, _ in NUMBER_FIELDS]
+
+
+@pytest.mark.parametrize("kind", NOT_NUMBERS)
+@pytest.mark.parametrize("builder, name, place, label", NUMBER_FIELDS, ids=FIELD_IDS)
+def test_what_is_not_a_number_is_refused_everywhere_with_the_fields_name(builder, name, place, label, kind):
+    if kind == "None" and (builder, name) in ((paper_pid, "limit"), (PIDOptions, "tracking_gain"),
+                                              (build_arm, "I1"), (build_arm, "I2")):
+        pytest.skip("None is this field's documented default ('no limit', 'use 1/dt', 'm L**2 / 12')")
+    with pytest.raises(ValueError) as caught:
+        builder(**place(NOT_NUMBERS[kind]))
+    assert f"{label} = " in str(caught.value), str(caught.value)
+    assert "is not allowed" in str(caught.value)
+
+
+@pytest.mark.parametrize("kind", NUMPY_NUMBERS)
+@pytest.mark.parametrize("builder, name, place, label", NUMBER_FIELDS, ids=FIELD_IDS)
+def test_numpy_numbers_of_any_width_are_accepted_everywhere(builder, name, place, label, kind):
+    value = NUMPY_NUMBERS[kind]
+    if name in ("circle_start",):
+        value = value + np.float32(4.0)   # must not come before the line's end
+    if name == "r1" or name == "r2":
+        value = np.float32(0.125) if kind != "uint16" else np.uint8(0)
+    builder(**place(value))
+
+
+def test_a_dict_or_text_never_becomes_a_state_or_a_point():
+    with pytest.raises(ValueError, match="Scenario.initial_state = .* not allowed: .* not dict"):
+        replace(paper_scenario(), initial_state={1: 2, 3: 4, 5: 6, 7: 8})   # would iterate its keys
+    for text in ("12", "abcd"):
+        with pytest.raises(ValueError, match=f"LineDwellCircle.start = '{text}' is not allowed: .* not str"):
+            LineDwellCircle(start=text)   # "12" used to become (1.0, 2.0)
+    with pytest.raises(ValueError, match="Scenario.initial_state = 'abcd'"):
+        replace(paper_scenario(), initial_state="abcd")
+
+
+def test_a_float32_tolerance_reaches_the_reference_engine():
+    result = simulate(replace(paper_scenario(), t_final=0.1), engine="reference", rtol=np.float32(1e-6),
+                      atol=np.float32(1e-8))
+    assert np.isfinite(result.q).all()
+
+
+# --- issue 11: values that are finite but make the equations overflow ----------------------
+
+HUGE_ARMS = [
+    (dict(L1=1e200, L2=0.25, r1=0.1, r2=0.1, m1=1.0, m2=1.0), "L1", "default inertia I1"),
+    (dict(L1=1e160, L2=1e160, r1=1e159, r2=1e159, m1=1.0, m2=1.0), "L1", "I1"),
+    (dict(m1=1e308), "m1", "kinetic energy"),
+    (dict(m2=1e300, I2=1.0), "m2", "not finite"),
+    (dict(I1=1e308, I2=1e308), "I1", "M11"),
+    (dict(g=1e308, m1=10.0), "g", "acceleration at rest"),
+    (dict(L1=1e-200, L2=1e-200, r1=0.0, r2=0.0, m1=1.0, m2=1.0, I1=1.0, I2=1.0), "L1", "2 L1 L2"),
+]
+
+
+@pytest.mark.parametrize("fields, name, quantity", HUGE_ARMS, ids=[str(f) for f, _, _ in HUGE_ARMS])
+def test_values_whose_derived_quantities_overflow_are_refused_naming_the_field(fields, name, quantity):
+    build = (lambda: ArmParams(**fields)) if "L2" in fields else (lambda: replace(PAPER_ARM, **fields))
+    with pytest.raises(ValueError) as caught:
+        build()
+    message = str(caught.value)
+    assert message.startswith(f"ArmParams.{name} = ") and "is not allowed" in message, message
+    assert quantity in message
+
+
+def test_big_but_sane_arms_are_accepted_and_their_urdf_parses():
+    import xml.etree.ElementTree as ElementTree
+
+    for arm in (ArmParams(L1=1e3, L2=1e3, r1=500.0, r2=500.0, m1=1e6, m2=1e6),
+                ArmParams(L1=1e-3, L2=1e-3, r1=5e-4, r2=5e-4, m1=1e-3, m2=1e-3),
+                replace(PAPER_ARM, m2=1e-6)):
+        values = [float(v) for v in ElementTree.fromstring(to_urdf(arm)).iter("mass") for v in v.attrib.values()]
+        assert np.isfinite(values).all()
+        assert np.isfinite(mass_matrix([0.0, 0.0], arm)).all()
+
+
+# --- issue 11: every public array function validates like the rest --------------------------
+
+STATE = [0.1, 0.2, 0.3, 0.4]
+ARRAY_FUNCTIONS = {
+    "forward_kinematics": (lambda q=(0.1, 0.2), arm=PAPER_ARM: forward_kinematics(q, arm), "q"),
+    "jacobian": (lambda q=(0.1, 0.2), arm=PAPER_ARM: jacobian(q, arm), "q"),
+    "mass_matrix": (lambda q=(0.1, 0.2), arm=PAPER_ARM: mass_matrix(q, arm), "q"),
+    "gravity_vector": (lambda q=(0.1, 0.2), arm=PAPER_ARM: gravity_vector(q, arm), "q"),
+    "coriolis_matrix": (lambda dq=(0.1, 0.2), arm=PAPER_ARM: coriolis_matrix([0.1, 0.2], dq, arm), "dq"),
+    "joint_acceleration": (lambda tau=(0.1, 0.2), arm=PAPER_ARM: joint_acceleration([0.1, 0.2], [0, 0], tau, arm),
+                           "tau"),
+    "state_derivative": (lambda x=STATE, arm=PAPER_ARM: state_derivative(0.0, x, [0.0, 0.0], arm), "x"),
+    "energy": (lambda x=STATE, arm=PAPER_ARM: energy(x, arm), "x"),
+    "inverse_kinematics": (lambda x=0.2, arm=PAPER_ARM: inverse_kinematics(x, 0.2, arm), "x"),
+    "is_reachable": (lambda x=0.2, arm=PAPER_ARM: is_reachable(x, 0.2, arm), "x"),
+    "joint_reference": (lambda t=(0.0, 1.0), arm=PAPER_ARM: joint_reference(LineDwellCircle(), t, arm), "t"),
+    "path.position": (lambda t=(0.0, 1.0), arm=None: LineDwellCircle().position(t), "t"),
+}
+BAD_ENTRIES = {"nan": math.nan, "inf": math.inf, "text": "0.1", "bool": True, "numpy-bool": np.True_, "None": None}
+
+
+def _with_bad_entry(name, entry):
+    """The function's checked argument with ``entry`` in its first place."""
+    function, argument = ARRAY_FUNCTIONS[name]
+    default = function.__defaults__[0]
+    value = entry if np.ndim(default) == 0 else [entry, *list(default)[1:]]
+    return function, argument, value
+
+
+@pytest.mark.parametrize("entry", BAD_ENTRIES)
+@pytest.mark.parametrize("name", ARRAY_FUNCTIONS)
+def test_array_functions_refuse_nan_inf_text_and_bools_naming_the_argument(name, entry):
+    function, argument, value = _with_bad_entry(name, BAD_ENTRIES[entry])
+    if name in ("inverse_kinematics", "is_reachable") and entry in ("nan", "inf"):
+        with pytest.raises(ValueError, match="is not a finite point"):
+            function(value)
+        return
+    with pytest.raises(ValueError, match=rf"^{argument} = .* is not allowed|^{argument} must hold") as caught:
+        function(value)
+    assert not isinstance(caught.value, UnreachableTargetError)
+
+
+@pytest.mark.parametrize("name", [n for n in ARRAY_FUNCTIONS if n != "path.position"])
+@pytest.mark.parametrize("arm", [None, "paper", {"L1": 0.25}], ids=["None", "text", "dict"])
+def test_array_functions_name_an_arm_that_is_not_an_ArmParams(name, arm):
+    function, _ = ARRAY_FUNCTIONS[name]
+    with pytest.raises(TypeError, match=r"\(\): arm must be an ArmParams, not .*; for example PAPER_ARM"):
+        function(arm=arm)
+
+
+def test_damping_matrix_and_joint_reference_name_what_they_were_given():
+    from twolink_lib import damping_matrix
+
+    with pytest.raises(TypeError, match="damping_matrix\\(\\): arm must be an ArmParams, not NoneType"):
+        damping_matrix(None)
+    with pytest.raises(TypeError, match="path must be a LineDwellCircle, not NoneType"):
+        joint_reference(None, [0.0], PAPER_ARM)
+
+
+@pytest.mark.parametrize("call", [
+    lambda: joint_acceleration(np.zeros((3, 2)), np.zeros((4, 2)), [0, 0], PAPER_ARM),
+    lambda: coriolis_matrix(np.zeros((3, 2)), np.zeros((4, 2)), PAPER_ARM),
+    lambda: state_derivative(0.0, np.zeros((3, 4)), np.zeros((4, 2)), PAPER_ARM),
+], ids=["joint_acceleration", "coriolis_matrix", "state_derivative"])
+def test_batch_shapes_that_do_not_fit_are_named_with_their_shapes(call):
+    with pytest.raises(ValueError, match=r"shapes do not fit together: q \(3, 2\), dq \(4, 2\)|q \(3, 2\), dq \(3, 2\), "
+                                         r"tau \(4, 2\)"):
+        call()
+
+
+def test_stacks_that_broadcast_still_work():
+    q = np.zeros((5, 2))
+    assert joint_acceleration(q, np.zeros((5, 2)), [0.0, 0.0], PAPER_ARM).shape == (5, 2)
+    assert coriolis_matrix(q, [1.0, 0.0], PAPER_ARM).shape == (5, 2, 2)
+    assert np.isfinite(forward_kinematics(np.zeros((3, 2), dtype=np.float32), PAPER_ARM)[0]).all()
+
+
+# --- issue 11: messages that show the digits that matter ------------------------------------
+
+def test_a_float32_dt_shows_why_t_final_is_not_whole():
+    with pytest.raises(ValueError) as caught:
+        replace(paper_scenario(), dt=np.float32(0.01))
+    message = str(caught.value)
+    assert "t_final / dt = 1000.00002" in message          # not "1000", which looks whole
+    assert "dt is a float32, whose 0.01 is 0.009999999776482582 as a double" in message
+    assert replace(paper_scenario(), dt=np.float32(0.5)).n_samples == 21   # exact in float32: accepted
+
+
+@pytest.mark.parametrize("miss", [1e-7, 1e-8, 1e-9])   # 1e-10 is within the round-off tolerance
+def test_a_target_just_inside_the_inner_radius_shows_the_miss(miss):
+    # HOLED_ARM's inner radius is 0.3 - 0.1 = 0.19999999999999998 in floating point.
+    with pytest.raises(UnreachableTargetError) as caught:
+        inverse_kinematics(HOLED_ARM.reach[0] - miss, 0.0, HOLED_ARM)
+    found = re.search(r"distance from the base is (\S+) m, and this arm can reach distances from (\S+) m", str(caught.value))
+    assert found and found.group(1) != found.group(2), str(caught.value)
+    assert float(found.group(1)) < float(found.group(2))
+
+
+@pytest.mark.parametrize("name", ["a\x00b", "bell\x07", "a\udc80b", "\ufffe"])
+def test_urdf_refuses_names_that_xml_cannot_hold(name):
+    with pytest.raises(ValueError, match="a character that an XML file cannot hold"):
+        to_urdf(PAPER_ARM, name=name)
+
+
+def test_urdf_escapes_names_that_xml_can_hold():
+    import xml.etree.ElementTree as ElementTree
+
+    name = 'arm <1> & "two"\ttab'
+    assert ElementTree.fromstring(to_urdf(PAPER_ARM, name=name)).get("name") == name
+    with pytest.raises(ValueError, match="torque_limit = True is not allowed"):
+        to_urdf(PAPER_ARM, torque_limit=True)

@@ -92,5 +92,5 @@ def test_jacobian_against_finite_differences(any_arm, rng):
 def test_mismatched_or_non_numeric_targets_are_named(paper_arm):
     with pytest.raises(ValueError, match=r"same shape .* \(3,\) and \(2,\)"):
         inverse_kinematics([0.1, 0.2, 0.3], [0.1, 0.2], paper_arm)
-    with pytest.raises(ValueError, match="must be numbers in metres"):
+    with pytest.raises(ValueError, match="x = .a. is not allowed: it must hold numbers in metres, not str"):
         inverse_kinematics("a", 0.2, paper_arm)

@@ -23,7 +23,7 @@ def test_scenario_validation():
 
 
 def test_more_bad_scenarios_are_named():
-    with pytest.raises(ValueError, match="initial_state = 0.0 is not allowed: it must hold four numbers"):
+    with pytest.raises(ValueError, match="initial_state = 0.0 is not allowed: it must be four finite numbers"):
         Scenario(initial_state=0.0)
     with pytest.raises(ValueError, match="too many: at most 10,000,000"):
         Scenario(dt=1e-12)

@@ -5,16 +5,35 @@ one validator per kind of value, which every dataclass, controller and
 function of the library uses, so the same slip gets the same message
 everywhere: what was given, where, and what is allowed.
 
-The rule: a number is a finite real number, Python or NumPy, integer or
-float of any width (``np.float32`` and ``np.int8`` included). Text, booleans
-(Python's and NumPy's), complex numbers, ``None``, dicts and other objects
-are refused rather than converted: ``"0.01"`` or ``True`` in a parameter is
-almost always a slip. Infinity is accepted only where a field says so (a
-torque limit of ``math.inf`` means none).
+The rule
+--------
+* **A number** is a finite real number, Python or NumPy, integer or float of
+  any width (``np.float32`` and ``np.int8`` included). Text, booleans
+  (Python's and NumPy's), complex numbers, ``None``, dicts and other objects
+  are refused rather than converted: ``"0.01"`` or ``True`` in a parameter is
+  almost always a slip. Infinity is accepted only where a field says so (a
+  torque limit of ``math.inf`` means none). The error is a ``ValueError``
+  naming the field or argument (``Scenario.kp``, ``q``); a whole object of
+  the wrong kind (``None`` for the arm) is a ``TypeError``.
+* **An array** follows the same rule element by element (an ndarray by its
+  dtype): every public array function refuses NaN, infinity, text and
+  booleans with the argument's name instead of returning NaN, and arguments
+  whose shapes cannot be broadcast together are named with their shapes.
+* **Derived quantities** must be finite too: a value that is finite itself but
+  makes an inertia, a coefficient or an entry of ``M(q)`` overflow (an arm of
+  ``L1 = 1e200``) is refused, naming the field.
+* **Counts** (substeps, gain sets, samples) are whole numbers with a stated
+  upper bound, and anything that allocates in proportion to them checks its
+  memory estimate first.
+* **Messages show the digits that matter**: two numbers that differ are never
+  printed alike (:func:`distinct`), so "t_final / dt = 1000" is never shown
+  for 1000.00002.
 
 Kinds: :func:`real_number` (and :func:`positive_number`), :func:`count`
-(whole numbers with bounds), :func:`real_array` (arrays of such numbers),
-:func:`joint_gains` (one gain per joint) and :func:`gain_sets` (N sets of them).
+(whole numbers with bounds), :func:`real_array` (arrays of such numbers), :func:`real_vector` (a fixed number of them),
+:func:`joint_gains` (one gain per joint), :func:`gain_sets` (N sets of them),
+:func:`instance` (an object of a given class); :func:`distinct` formats
+numbers for messages.
 """
 
 from __future__ import annotations
@@ -24,7 +43,8 @@ import numbers
 
 import numpy as np
 
-__all__ = ["real_number", "positive_number", "count", "real_array", "joint_gains", "gain_sets", "is_real"]
+__all__ = ["real_number", "positive_number", "count", "real_array", "real_vector", "joint_gains", "gain_sets",
+           "is_real", "instance", "distinct"]
 
 
 def is_real(value) -> bool:
@@ -38,8 +58,50 @@ def is_real(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 
+_NOTHING = object()   # "no bad element found" (None itself can be the bad element)
+
+
 def _kind(value) -> str:
     return type(value).__name__
+
+
+def _shown(value, limit: int = 120) -> str:
+    """``repr(value)``, cut short so that a huge list does not flood the message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 5] + " ...]"
+
+
+def distinct(*values: float) -> tuple[str, ...]:
+    """The numbers as text with the fewest significant digits (6 or more) that tell them apart.
+
+    >>> distinct(0.2 - 1e-9, 0.19999999999999998)
+    ('0.199999999', '0.2')
+    >>> distinct(1000.0000223517418, 1000)
+    ('1000.00002', '1000')
+    >>> distinct(0.5, 0.25)
+    ('0.5', '0.25')
+    """
+    numbers_ = [float(v) for v in values]
+    for digits in range(6, 18):
+        texts = tuple(f"{v:.{digits}g}" for v in numbers_)
+        if all(texts[i] != texts[j] for i in range(len(texts)) for j in range(i)
+               if numbers_[i] != numbers_[j]):
+            return texts
+    return tuple(repr(v) for v in numbers_)
+
+
+def instance(label: str, value, kind: type, example: str):
+    """``value`` if it is a ``kind``, else a TypeError naming ``label`` and giving an ``example``.
+
+    >>> instance("arm", None, float, "0.5")
+    Traceback (most recent call last):
+    ...
+    TypeError: arm must be a float, not NoneType; for example 0.5.
+    """
+    if not isinstance(value, kind):
+        article = "an" if kind.__name__[0] in "AEIOU" else "a"
+        raise TypeError(f"{label} must be {article} {kind.__name__}, not {_kind(value)}; for example {example}.")
+    return value
 
 
 def real_number(label: str, value, *, allow_inf: bool = False, allowed: str = "a finite number") -> float:
@@ -55,13 +117,13 @@ def real_number(label: str, value, *, allow_inf: bool = False, allowed: str = "a
     ValueError: Scenario.dt = '0.01' is not allowed: it must be a real number, not str.
     """
     if not is_real(value):
-        raise ValueError(f"{label} = {value!r} is not allowed: it must be a real number, not {_kind(value)}.")
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: it must be a real number, not {_kind(value)}.")
     try:
         number = float(value)
     except OverflowError:   # an int too large for a float
-        raise ValueError(f"{label} = {value!r} is not allowed: it must be {allowed}.") from None
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: it must be {allowed}.") from None
     if math.isnan(number) or (math.isinf(number) and not allow_inf):
-        raise ValueError(f"{label} = {value!r} is not allowed: it must be {allowed}.")
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: it must be {allowed}.")
     return number
 
 
@@ -77,7 +139,7 @@ def positive_number(label: str, value, *, allowed: str = "a finite number > 0", 
     """
     number = real_number(label, value, allowed=allowed, allow_inf=allow_inf)
     if not number > 0:
-        raise ValueError(f"{label} = {value!r} is not allowed: it must be {allowed}.")
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: it must be {allowed}.")
     return number
 
 
@@ -93,16 +155,18 @@ def count(label: str, value, *, minimum: int = 1, maximum: int) -> int:
     """
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
             or not minimum <= value <= maximum:
-        raise ValueError(f"{label} = {value!r} is not allowed: it must be a whole number from {minimum} to {maximum}.")
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: it must be a whole number from {minimum} to {maximum}.")
     return int(value)
 
 
-def real_array(label: str, value, *, allow_nan: bool = False, allowed: str = "finite numbers") -> np.ndarray:
+def real_array(label: str, value, *, allow_nan: bool = False, allowed: str = "finite numbers",
+               finite: bool = True) -> np.ndarray:
     """``value`` as a float ndarray of the library's real numbers, or a ValueError naming ``label``.
 
     An ndarray is judged by its dtype (integer or float); anything else
     element by element, so ``[True, 0.5]`` is refused although numpy would
-    turn it into ``[1.0, 0.5]``.
+    turn it into ``[1.0, 0.5]``. ``finite=False`` checks the kind only and
+    leaves NaN and infinity to the caller (which then says why they are wrong).
 
     >>> real_array("q", [0, np.float32(0.5)])
     array([0. , 0.5])
@@ -117,19 +181,40 @@ def real_array(label: str, value, *, allow_nan: bool = False, allowed: str = "fi
         try:
             elements = np.asarray(value, dtype=object)
         except ValueError:   # ragged nesting
-            raise ValueError(f"{label} = {value!r} is not allowed: its rows have different lengths; "
+            raise ValueError(f"{label} = {_shown(value)} is not allowed: its rows have different lengths; "
                              f"it must hold {allowed} in a regular array.") from None
-        bad = next((v for v in elements.ravel() if not is_real(v)), None) if elements.size else None
-        if bad is not None or (elements.size == 0 and elements.ndim == 0):
-            raise ValueError(f"{label} = {value!r} is not allowed: it must hold {allowed}, "
+        bad = next((v for v in elements.ravel() if not is_real(v)), _NOTHING)
+        if bad is not _NOTHING:
+            raise ValueError(f"{label} = {_shown(value)} is not allowed: it must hold {allowed}, "
                              f"not {_kind(bad)}.")
         try:
             array = elements.astype(float)
         except OverflowError:
             array = np.full(elements.shape, np.inf)
-    if not (np.isfinite(array) | (allow_nan & np.isnan(array))).all():
-        raise ValueError(f"{label} = {value!r} is not allowed: it must hold {allowed}.")
+    if finite and not (np.isfinite(array) | (allow_nan & np.isnan(array))).all():
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: it must hold {allowed}.")
     return array
+
+
+def real_vector(label: str, value, length: int, allowed: str) -> tuple[float, ...]:
+    """Exactly ``length`` finite numbers as a tuple of floats, or a ValueError naming ``label``.
+
+    ``allowed`` says what the numbers are, e.g. "a pair of finite numbers (x, y) in metres".
+
+    >>> real_vector("LineDwellCircle.start", "12", 2, "a pair of finite numbers (x, y) in metres")
+    Traceback (most recent call last):
+    ...
+    ValueError: LineDwellCircle.start = '12' is not allowed: it must be a pair of finite numbers (x, y) in metres, not str.
+    """
+    if isinstance(value, (str, bytes, dict, set)) or value is None:
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: it must be {allowed}, not {_kind(value)}.")
+    try:
+        array = real_array(label, value, allowed=allowed)
+    except ValueError as error:
+        raise ValueError(str(error).replace(f"it must hold {allowed}", f"it must be {allowed}")) from None
+    if array.shape != (length,):
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: it must be {allowed}.")
+    return tuple(float(v) for v in array)
 
 
 def joint_gains(label: str, value, joints: int | None = None) -> np.ndarray:
@@ -153,9 +238,9 @@ def joint_gains(label: str, value, joints: int | None = None) -> np.ndarray:
         gains = np.repeat(gains, joints)
     if gains.ndim != 1 or (joints is not None and gains.shape[0] != joints) or gains.size == 0:
         example = "for example (20.0, 20.0)" if joints == 2 else "one per joint"
-        raise ValueError(f"{label} = {value!r} is not allowed: give one gain per joint, {example}.")
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: give one gain per joint, {example}.")
     if (gains < 0).any():
-        raise ValueError(f"{label} = {value!r} is not allowed: gains must be {allowed}.")
+        raise ValueError(f"{label} = {_shown(value)} is not allowed: gains must be {allowed}.")
     return gains
 
 

@@ -15,13 +15,20 @@ Conventions used throughout the library
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import real_number
+from ._validation import instance, real_array, real_number
 
-__all__ = ["ArmParams", "PAPER_ARM", "joint_array", "COEFFICIENT_NAMES"]
+__all__ = ["ArmParams", "PAPER_ARM", "joint_array", "check_arm", "COEFFICIENT_NAMES", "MAX_SPEED", "MAX_ANGLE"]
+
+#: Beyond these a simulated arm has blown up even if its numbers are still finite:
+#: joint rates in rad/s (the engines stop there; the URDF states it as the joint's
+#: velocity limit) and angles in rad. An arm must have finite equations up to them.
+MAX_SPEED = 1e4
+MAX_ANGLE = 1e6
 
 #: The order of :meth:`ArmParams.coefficients`, the flat tuple compiled kernels read.
 COEFFICIENT_NAMES = ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g", "I1", "I2")
@@ -60,8 +67,11 @@ class ArmParams:
     Raises
     ------
     ValueError
-        If any value is non-finite or outside its physical range; the message
-        names the field, the value and what is allowed.
+        If any value is not a finite real number or is outside its physical
+        range, or if the values make a derived quantity overflow (an inertia,
+        a coefficient of the equations, an entry or the determinant of
+        ``M(q)`` at its worst pose); the message names the field, the value
+        and what is allowed.
 
     Examples
     --------
@@ -95,7 +105,13 @@ class ArmParams:
             # A default computed earlier comes back through dataclasses.replace: recompute it,
             # or replace(PAPER_ARM, m1=2.0) would keep the old link's inertia.
             if value is None or isinstance(value, _SlenderRodInertia):
-                value = _SlenderRodInertia(getattr(self, m_name) * getattr(self, l_name) ** 2 / 12)
+                mass, length = getattr(self, m_name), getattr(self, l_name)
+                # Products, not ** 2: a Python float's power raises a bare OverflowError.
+                value = _SlenderRodInertia(mass * length * length / 12)
+                if not math.isfinite(value):
+                    raise ValueError(f"ArmParams.{_largest(self, (m_name, l_name))} is not allowed: with "
+                                     f"{m_name} = {mass!r} and {l_name} = {length!r} the default inertia "
+                                     f"{i_name} = {m_name} {l_name}**2 / 12 is not finite.")
             else:
                 value = real_number(f"ArmParams.{i_name}", value)
             object.__setattr__(self, i_name, value)
@@ -110,6 +126,7 @@ class ArmParams:
         for name in ("I1", "I2"):
             _check(name, getattr(self, name), getattr(self, name) > 0,
                    "a finite number > 0 (kg m^2, about the centre of mass)")
+        _check_derived(self)
 
     @property
     def reach(self) -> tuple[float, float]:
@@ -132,6 +149,62 @@ class ArmParams:
         return tuple(float(getattr(self, name)) for name in COEFFICIENT_NAMES)
 
 
+def _derived_quantities(arm: ArmParams) -> dict[str, tuple[float, tuple[str, ...]]]:
+    """What the equations compute from the fields, at the worst pose: ``{name: (value, fields used)}``.
+
+    Written in the same order of operations as ``dynamics.mass_terms`` and
+    friends, so an entry that is finite here is finite there.
+    """
+    L1, L2, r1, r2, m1, m2, g, I1, I2 = (arm.L1, arm.L2, arm.r1, arm.r2, arm.m1, arm.m2, arm.g, arm.I1, arm.I2)
+    coupling = m2 * L1 * r2            # h: M's coupling (times cos q2) and C's (times sin q2)
+    m22 = I2 + m2 * r2 * r2
+    quantities = {
+        "h = m2 L1 r2": (coupling, ("m2", "L1", "r2")),
+        "M22 = I2 + m2 r2**2": (m22, ("I2", "m2", "r2")),
+        "M11 at theta2 = 0": (I1 + m1 * r1 * r1 + m2 * L1 * L1 + m22 + 2.0 * coupling,
+                              ("I1", "m1", "r1", "m2", "L1", "I2", "r2")),
+        "gravity on joint 1, (m1 r1 + m2 L1) g": ((m1 * r1 + m2 * L1) * g, ("m1", "r1", "m2", "L1", "g")),
+        "gravity on joint 2, m2 r2 g": (m2 * r2 * g, ("m2", "r2", "g")),
+        "the reach L1**2 + L2**2": (L1 * L1 + L2 * L2, ("L1", "L2")),
+        "2 L1 L2": (2 * L1 * L2, ("L1", "L2")),
+    }
+    fields_ = ("I1", "m1", "r1", "m2", "L1", "I2", "r2")
+    g1, g2 = quantities["gravity on joint 1, (m1 r1 + m2 L1) g"][0], quantities["gravity on joint 2, m2 r2 g"][0]
+    for cosine, pose in ((1.0, "0"), (-1.0, "pi")):   # det M is smallest at one of the two folds
+        m11 = I1 + m1 * r1 * r1 + m2 * L1 * L1 + m22 + 2.0 * coupling * cosine
+        m12 = m22 + coupling * cosine
+        det = m11 * m22 - m12 * m12
+        quantities[f"det M at theta2 = {pose}"] = (det, fields_)
+        quantities[f"the kinetic energy at {MAX_SPEED:g} rad/s, theta2 = {pose}"] = (
+            0.5 * (m11 + 2.0 * abs(m12) + m22) * MAX_SPEED * MAX_SPEED, fields_)
+        if det > 0:   # the accelerations from gravity and from the Coriolis terms at the speed bound
+            quantities[f"the acceleration at rest, theta = (0, {pose})"] = (
+                (m22 * abs(g1 + g2) + abs(m12) * abs(g2 * cosine)) / det, (*fields_, "g"))
+            quantities[f"the acceleration at {MAX_SPEED:g} rad/s, theta2 = {pose}"] = (
+                (m22 + abs(m12)) * coupling * MAX_SPEED * MAX_SPEED / det, fields_)
+    return quantities
+
+
+def _largest(arm: ArmParams, names) -> str:
+    """``"name = value"`` for the field among ``names`` farthest from 1 in orders of magnitude."""
+    def magnitude(name):
+        value = abs(getattr(arm, name))
+        return abs(math.log10(value)) if value > 0 else 0.0
+    name = max(names, key=magnitude)
+    return f"{name} = {getattr(arm, name)!r}"
+
+
+def _check_derived(arm: ArmParams) -> None:
+    """Refuse fields that are finite on their own but make the equations overflow or vanish."""
+    for quantity, (value, names) in _derived_quantities(arm).items():
+        positive = quantity.startswith(("det", "2 L1", "M22"))
+        if not math.isfinite(value) or (positive and not value > 0):
+            what = "not finite" if not math.isfinite(value) else f"{value!r}, not > 0 in floating point"
+            raise ValueError(f"ArmParams.{_largest(arm, names)} is not allowed: with it {quantity} is {what}, "
+                             "so the equations of motion cannot be evaluated; keep lengths, masses, "
+                             "inertias and g within a physically sensible range.")
+
+
 class _SlenderRodInertia(float):
     """An inertia that was defaulted to ``m L**2 / 12``: a float that remembers it."""
 
@@ -142,7 +215,9 @@ class _SlenderRodInertia(float):
 def joint_array(values, name: str = "q") -> np.ndarray:
     """``values`` as a float array whose last axis holds one entry per joint.
 
-    Raises a ValueError naming ``name`` when the last axis does not have
+    The entries follow the library's rule for numbers (finite, real; not text
+    or booleans: see ``_validation``). Raises a ValueError naming ``name``
+    when an entry is not such a number, or when the last axis does not have
     length 2, instead of numpy's bare IndexError (or silently dropping a
     third entry).
 
@@ -152,12 +227,27 @@ def joint_array(values, name: str = "q") -> np.ndarray:
     Traceback (most recent call last):
     ...
     ValueError: q must hold one value per joint, [theta1, theta2], along its last axis; got shape (1,).
+    >>> joint_array([np.nan, 0.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: q = [nan, 0.0] is not allowed: it must hold finite numbers.
     """
-    array = np.asarray(values, dtype=float)
+    array = real_array(name, values)
     if array.ndim == 0 or array.shape[-1] != 2:
         raise ValueError(f"{name} must hold one value per joint, [theta1, theta2], along its last axis; "
                          f"got shape {array.shape}.")
     return array
+
+
+def check_arm(arm, function: str) -> ArmParams:
+    """``arm`` if it is an :class:`ArmParams`, else a TypeError naming ``function``'s argument.
+
+    >>> check_arm(None, "forward_kinematics")
+    Traceback (most recent call last):
+    ...
+    TypeError: forward_kinematics(): arm must be an ArmParams, not NoneType; for example PAPER_ARM.
+    """
+    return instance(f"{function}(): arm", arm, ArmParams, "PAPER_ARM")
 
 
 #: Table 1 of the paper: two equal slender links of 0.25 m and 0.5 kg.

@@ -28,7 +28,7 @@ import numpy as np
 from . import _kernel
 from ._validation import count, gain_sets
 from .closed_loop import MAX_SUBSTEPS
-from .kinematics import forward_kinematics
+from .kinematics import hand_position
 from .metrics import RunMetrics, run_metrics
 from .scenario import Scenario
 from .trajectory import reference_samples
@@ -143,6 +143,6 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
 def _metrics(scenario: Scenario, t, states, q_des, tau, xe_d, ye_d) -> RunMetrics:
     """SimulationResult's metrics for a stack of runs: states (m, n, 4), tau (m, n, 2)."""
     q = states[..., :2]
-    xe, ye = forward_kinematics(q, scenario.arm)
+    xe, ye = hand_position(q, scenario.arm)   # unchecked: diverged runs hold NaN
     with np.errstate(invalid="ignore"):   # diverged runs hold NaN; their metrics are replaced
         return run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)

@@ -25,7 +25,7 @@ import numpy as np
 from . import _kernel
 from ._validation import count, positive_number
 from .dynamics import MAX_ANGLE, MAX_SPEED, state_derivative
-from .kinematics import forward_kinematics
+from .kinematics import hand_position
 from .metrics import RunMetrics, format_metrics, run_metrics
 from .pid import PID
 from .scenario import Scenario
@@ -160,7 +160,7 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
     if failed_at >= 0:
         raise SimulationError(_divergence_message(scenario, t[failed_at]))
     q, dq = states[:, :2], states[:, 2:]
-    xe, ye = forward_kinematics(q, scenario.arm)
+    xe, ye = hand_position(q, scenario.arm)
     metrics = run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)
     return SimulationResult(scenario=scenario, t=t, q=q, dq=dq, q_des=q_des, tau=tau, xe=xe, ye=ye,
                             xe_d=xe_d, ye_d=ye_d, **asdict(metrics))

@@ -25,17 +25,30 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
-from .arm import C_B1, C_B2, C_G, C_I1, C_I2, C_L1, C_M1, C_M2, C_R1, C_R2, ArmParams, joint_array
+from ._validation import real_array
+from .arm import (
+    C_B1,
+    C_B2,
+    C_G,
+    C_I1,
+    C_I2,
+    C_L1,
+    C_M1,
+    C_M2,
+    C_R1,
+    C_R2,
+    MAX_ANGLE,
+    MAX_SPEED,
+    ArmParams,
+    check_arm,
+    joint_array,
+)
 
 __all__ = ["mass_matrix", "coriolis_matrix", "gravity_vector", "damping_matrix",
            "joint_acceleration", "state_derivative", "energy", "MAX_SPEED", "MAX_ANGLE"]
 
-#: Beyond these a simulated arm has blown up even if its numbers are still finite:
-#: joint rates in rad/s (the engines stop there; the URDF states it as the joint's
-#: velocity limit) and angles in rad.
-MAX_SPEED = 1e4
-MAX_ANGLE = 1e6
-
+# MAX_SPEED and MAX_ANGLE (defined in arm.py, which checks that an arm's equations stay
+# finite up to them) are the bounds beyond which a simulated arm has blown up.
 
 # --- the formulas, on plain numbers ------------------------------------------------
 # c is ArmParams.coefficients(), read by the named indices of twolink_lib.arm.
@@ -91,11 +104,21 @@ def _angles(values, name="q"):
 
 
 def _state(x):
-    x = np.asarray(x, dtype=float)
+    x = real_array("x", x)
     if x.ndim == 0 or x.shape[-1] != 4:
         raise ValueError("the state x must hold [theta1, theta2, dtheta1, dtheta2] along its last axis; "
                          f"got shape {x.shape}.")
     return x
+
+
+def _together(**arrays) -> None:
+    """Refuse joint arrays whose leading shapes do not broadcast, naming them and their shapes."""
+    try:
+        np.broadcast_shapes(*(array.shape[:-1] for array in arrays.values()))
+    except ValueError:
+        shapes = ", ".join(f"{name} {array.shape}" for name, array in arrays.items())
+        raise ValueError(f"the arguments' shapes do not fit together: {shapes}; give each one pair per "
+                         "joint with the same leading shape (or a single pair, used for all).") from None
 
 
 def _matrix(entries):
@@ -130,7 +153,7 @@ def mass_matrix(q, arm: ArmParams):
            [0.026042, 0.010417]])
     """
     _, q2 = _angles(q)
-    m11, m12, m22 = mass_terms(q2, arm.coefficients())
+    m11, m12, m22 = mass_terms(q2, check_arm(arm, "mass_matrix").coefficients())
     return _matrix(((m11, m12), (m12, m22)))
 
 
@@ -159,9 +182,10 @@ def coriolis_matrix(q, dq, arm: ArmParams):
     array([[-0.      , -0.015625],
            [ 0.015625,  0.      ]])
     """
-    _, q2 = _angles(q)
-    dq1, dq2 = _angles(dq, "dq")
-    c11, c12, c21, c22 = coriolis_terms(q2, dq1, dq2, arm.coefficients())
+    c = check_arm(arm, "coriolis_matrix").coefficients()
+    q, dq = joint_array(q), joint_array(dq, "dq")
+    _together(q=q, dq=dq)
+    c11, c12, c21, c22 = coriolis_terms(q[..., 1], dq[..., 0], dq[..., 1], c)
     return _matrix(((c11, c12), (c21, c22)))
 
 
@@ -189,7 +213,7 @@ def gravity_vector(q, arm: ArmParams):
     array([2.4525  , 0.613125])
     """
     q1, q2 = _angles(q)
-    g1, g2 = gravity_terms(q1, q2, arm.coefficients())
+    g1, g2 = gravity_terms(q1, q2, check_arm(arm, "gravity_vector").coefficients())
     return np.stack([g1, g2], axis=-1)
 
 
@@ -203,6 +227,7 @@ def damping_matrix(arm: ArmParams):
     array([[0.1, 0. ],
            [0. , 0.1]])
     """
+    arm = check_arm(arm, "damping_matrix")
     return np.diag([arm.b1, arm.b2])
 
 
@@ -226,10 +251,14 @@ def joint_acceleration(q, dq, tau, arm: ArmParams):
     >>> np.round(joint_acceleration([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], PAPER_ARM), 4)
     array([-50.4514,  67.2686])
     """
-    q1, q2 = _angles(q)
-    dq1, dq2 = _angles(dq, "dq")
-    tau1, tau2 = _angles(tau, "tau")
-    a1, a2 = acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, arm.coefficients())
+    return _acceleration(q, dq, tau, arm, "joint_acceleration")
+
+
+def _acceleration(q, dq, tau, arm, function):
+    c = check_arm(arm, function).coefficients()
+    q, dq, tau = joint_array(q), joint_array(dq, "dq"), joint_array(tau, "tau")
+    _together(q=q, dq=dq, tau=tau)
+    a1, a2 = acceleration_terms(q[..., 0], q[..., 1], dq[..., 0], dq[..., 1], tau[..., 0], tau[..., 1], c)
     return np.stack(np.broadcast_arrays(a1, a2), axis=-1)
 
 
@@ -261,7 +290,7 @@ def state_derivative(t, x, tau, arm: ArmParams):
     array([ 0.,  0., -0.,  0.])
     """
     x = _state(x)
-    ddq = joint_acceleration(x[..., :2], x[..., 2:], tau, arm)
+    ddq = _acceleration(x[..., :2], x[..., 2:], tau, arm, "state_derivative")
     return np.concatenate([x[..., 2:], ddq], axis=-1)
 
 
@@ -289,9 +318,10 @@ def energy(x, arm: ArmParams):
     >>> round(energy([np.pi / 2, 0.0, 0.0, 0.0], PAPER_ARM), 6)   # straight up, at rest
     2.4525
     """
+    c = check_arm(arm, "energy").coefficients()
     x = _state(x)
     q1, q2, dq1, dq2 = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
-    m11, m12, m22 = mass_terms(q2, arm.coefficients())
+    m11, m12, m22 = mass_terms(q2, c)
     kinetic = 0.5 * (m11 * dq1**2 + 2 * m12 * dq1 * dq2 + m22 * dq2**2)
     height1 = arm.r1 * np.sin(q1)
     height2 = arm.L1 * np.sin(q1) + arm.r2 * np.sin(q1 + q2)

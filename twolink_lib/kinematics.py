@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .arm import ArmParams, joint_array
+from ._validation import distinct, real_array
+from .arm import ArmParams, check_arm, joint_array
 
 __all__ = ["forward_kinematics", "inverse_kinematics", "jacobian", "reach_cosine",
            "is_reachable", "UnreachableTargetError", "ELBOW_BRANCHES"]
@@ -58,12 +59,20 @@ def forward_kinematics(q, arm: ArmParams):
     >>> forward_kinematics(np.zeros((3, 2)), PAPER_ARM)[0]
     array([0.5, 0.5, 0.5])
     """
-    q = joint_array(q)
+    x, y = hand_position(joint_array(q), check_arm(arm, "forward_kinematics"))
+    if x.ndim == 0:
+        return float(x), float(y)
+    return x, y
+
+
+def hand_position(q: np.ndarray, arm: ArmParams):
+    """:func:`forward_kinematics` without the checks, for the library's own float arrays (NaN passes through).
+
+    ``q`` is a float ndarray of shape (..., 2); returns ``(x, y)`` arrays of shape (...).
+    """
     theta1, theta2 = q[..., 0], q[..., 1]
     x = arm.L1 * np.cos(theta1) + arm.L2 * np.cos(theta1 + theta2)
     y = arm.L1 * np.sin(theta1) + arm.L2 * np.sin(theta1 + theta2)
-    if x.ndim == 0:
-        return float(x), float(y)
     return x, y
 
 
@@ -79,9 +88,24 @@ def reach_cosine(x, y, arm: ArmParams):
     >>> float(reach_cosine(0.0, 0.5, PAPER_ARM))   # fully stretched
     1.0
     """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    return (x**2 + y**2 - arm.L1**2 - arm.L2**2) / (2 * arm.L1 * arm.L2)
+    arm = check_arm(arm, "reach_cosine")
+    x, y = _target(x, y)
+    bad = ~(np.isfinite(x) & np.isfinite(y))
+    if bad.any():
+        i = np.flatnonzero(bad)[0]
+        raise ValueError(f"target ({x.flat[i]}, {y.flat[i]}) is not a finite point: "
+                         "x and y must be finite numbers in metres.")
+    return (x * x + y * y - arm.L1 * arm.L1 - arm.L2 * arm.L2) / (2 * arm.L1 * arm.L2)
+
+
+def _target(x, y):
+    """x and y as float arrays of one shape, by the library's rule for numbers (NaN left to the caller)."""
+    x, y = (real_array(name, value, finite=False, allowed="numbers in metres") for name, value in (("x", x), ("y", y)))
+    try:
+        return np.broadcast_arrays(x, y)
+    except ValueError:
+        raise ValueError(f"x and y must have the same shape (or one be a single number); got shapes "
+                         f"{np.shape(x)} and {np.shape(y)}.") from None
 
 
 def inverse_kinematics(x, y, arm: ArmParams, elbow: str = "down"):
@@ -123,7 +147,10 @@ def inverse_kinematics(x, y, arm: ArmParams, elbow: str = "down"):
         If a target lies outside the annulus ``|L1 - L2| <= r <= L1 + L2``.
         Targets outside by round-off only are clipped onto the boundary.
     ValueError
-        If a target is NaN or infinite, or ``elbow`` is not "down" or "up".
+        If a target is not a number (text, a boolean), NaN or infinite, or
+        ``elbow`` is not "down" or "up".
+    TypeError
+        If ``arm`` is not an :class:`~twolink_lib.arm.ArmParams`.
 
     Examples
     --------
@@ -136,22 +163,10 @@ def inverse_kinematics(x, y, arm: ArmParams, elbow: str = "down"):
     ...
     twolink_lib.kinematics.UnreachableTargetError: target (0.6, 0) is out of reach: its distance from the base is 0.6 m, and this arm can reach distances from 0 m to 0.5 m.
     """
-    if elbow not in ELBOW_BRANCHES:
+    if not isinstance(elbow, str) or elbow not in ELBOW_BRANCHES:
         raise ValueError(f"elbow = {elbow!r} is not allowed: use 'down' (theta2 >= 0, the paper's) or 'up'.")
-    try:
-        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"target ({x!r}, {y!r}) is not allowed: x and y must be numbers in metres.") from None
-    try:
-        x, y = np.broadcast_arrays(x, y)
-    except ValueError:
-        raise ValueError(f"x and y must have the same shape (or one be a single number); got shapes "
-                         f"{np.shape(x)} and {np.shape(y)}.") from None
-    bad = ~(np.isfinite(x) & np.isfinite(y))
-    if bad.any():
-        i = np.flatnonzero(bad)[0]
-        raise ValueError(f"target ({x.flat[i]}, {y.flat[i]}) is not a finite point: "
-                         "x and y must be finite numbers in metres.")
+    arm = check_arm(arm, "inverse_kinematics")
+    x, y = _target(x, y)
     _raise_if_out_of_reach(x, y, arm)
     r = np.hypot(x, y)
     outer, inner = arm.L1 + arm.L2, abs(arm.L1 - arm.L2)
@@ -181,8 +196,9 @@ def is_reachable(x, y, arm: ArmParams):
     >>> is_reachable([0.0, 0.4, 0.5 + 1e-12], [0.5, 0.4, 0.0], PAPER_ARM)
     array([ True, False,  True])
     """
+    cosine = reach_cosine(x, y, arm)   # checks the arm and the target first
     tolerance = _BOUNDARY_TOLERANCE * (arm.L1 + arm.L2) / min(arm.L1, arm.L2)
-    return np.abs(reach_cosine(x, y, arm)) <= 1.0 + tolerance
+    return np.abs(cosine) <= 1.0 + tolerance
 
 
 def _raise_if_out_of_reach(x, y, arm: ArmParams) -> None:
@@ -190,13 +206,11 @@ def _raise_if_out_of_reach(x, y, arm: ArmParams) -> None:
     if outside.any():
         i = np.flatnonzero(outside)[0]
         xi, yi = x.flat[i], y.flat[i]
-        inner, outer = arm.reach
-        distance = f"{np.hypot(xi, yi):.6g}"
-        if float(distance) in (inner, outer):  # six digits would hide by how much it misses
-            distance = f"{np.hypot(xi, yi):.12g}"
+        # Enough digits that the distance never reads like the edge it misses (0.2 m against 0.2 m).
+        distance, inner, outer = distinct(np.hypot(xi, yi), *arm.reach)
         raise UnreachableTargetError(
             f"target ({xi:.6g}, {yi:.6g}) is out of reach: its distance from the base is "
-            f"{distance} m, and this arm can reach distances from {inner:.6g} m to {outer:.6g} m.")
+            f"{distance} m, and this arm can reach distances from {inner} m to {outer} m.")
 
 
 def jacobian(q, arm: ArmParams):
@@ -225,6 +239,7 @@ def jacobian(q, arm: ArmParams):
     array([[-0.  , -0.  ],
            [ 0.5 ,  0.25]])
     """
+    arm = check_arm(arm, "jacobian")
     q = joint_array(q)
     theta1, theta12 = q[..., 0], q[..., 0] + q[..., 1]
     s1, c1, s12, c12 = np.sin(theta1), np.cos(theta1), np.sin(theta12), np.cos(theta12)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba.extending import register_jitable
 
-from ._validation import joint_gains, positive_number, real_number
+from ._validation import joint_gains, positive_number, real_array, real_number
 
 __all__ = ["PIDOptions", "PID", "pid_update", "ANTI_WINDUP_MODES", "DERIVATIVE_MODES"]
 
@@ -193,10 +193,11 @@ class PID:
             raise ValueError(f"kp, ki and kd must have one value per joint each; got shapes "
                              f"{self.kp.shape}, {self.ki.shape} and {self.kd.shape}.")
         dt = positive_number("dt", dt, allowed="a sample time, a finite number > 0 in seconds")
-        limit = np.inf if limit is None else limit
+        allowed = "numbers > 0 (or None for no limit), one for every joint or a list with one per joint"
+        limits = real_array("limit", np.inf if limit is None else limit, finite=False, allowed=allowed)
         try:
-            self.limit = np.broadcast_to(np.asarray(limit, dtype=float), self.kp.shape).copy()
-        except (TypeError, ValueError):
+            self.limit = np.broadcast_to(limits, self.kp.shape).copy()
+        except ValueError:
             self.limit = np.full(self.kp.shape, np.nan)
         if np.isnan(self.limit).any() or (self.limit <= 0).any():
             raise ValueError(f"limit = {limit!r} is not allowed: it must be > 0 (or None for no limit), "
@@ -219,10 +220,9 @@ class PID:
 
     def step(self, setpoint, measured):
         """Advance one sample and return the output (the clipped torque), shape (n_joints,)."""
-        setpoint, measured = (np.asarray(v, dtype=float) for v in (setpoint, measured))
+        setpoint, measured = (real_array(name, value, allowed="finite angles in rad, one per joint")
+                              for name, value in (("setpoint", setpoint), ("measured", measured)))
         for name, value in (("setpoint", setpoint), ("measured", measured)):
-            if not np.isfinite(value).all():
-                raise ValueError(f"{name} = {value!r} is not allowed: every entry must be a finite angle.")
             if value.shape != self.kp.shape:
                 raise ValueError(f"{name} must hold one value per joint, shape {self.kp.shape}; "
                                  f"got shape {value.shape}.")

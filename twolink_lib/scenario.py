@@ -13,13 +13,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import joint_gains, real_number
+from ._validation import distinct, joint_gains, real_number, real_vector
 from .arm import PAPER_ARM, ArmParams
 from .kinematics import ELBOW_BRANCHES
 from .pid import PIDOptions
 from .trajectory import PAPER_PATH, LineDwellCircle
 
 __all__ = ["Scenario", "paper_scenario", "PAPER_GAINS"]
+
+# t_final / dt counts as whole within this relative tolerance (round-off of the division only).
+_WHOLE_TOLERANCE = 1e-9
 
 # Ten million samples (0.5 GB of history) is far beyond any lesson; more is a typo in dt.
 _MAX_SAMPLES = 10_000_000
@@ -95,9 +98,14 @@ class Scenario:
         if steps > _MAX_SAMPLES:
             raise ValueError(f"Scenario.t_final / dt = {steps:.3g} samples is too many: at most "
                              f"{_MAX_SAMPLES:,} are allowed (raise dt or shorten t_final).")
-        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        if abs(steps - round(steps)) > _WHOLE_TOLERANCE * max(1.0, steps):
+            shown, _ = distinct(steps, round(steps))   # never "1000" for 1000.00002
+            hint = ""
+            if isinstance(self.dt, np.floating) and np.finfo(self.dt).bits < 64:
+                hint = (f"; dt is a {type(self.dt).__name__}, whose {str(self.dt)} is {dt!r} as a double: "
+                        "give dt as a Python float")
             raise ValueError(f"Scenario.t_final = {t_final!r} is not allowed: it must be a whole number of "
-                             f"samples of dt = {dt!r} s (t_final / dt = {steps:.6g}).")
+                             f"samples of dt = {dt!r} s (t_final / dt = {shown}){hint}.")
         object.__setattr__(self, "dt", dt)
         object.__setattr__(self, "t_final", t_final)
         limit = _real("torque_limit", self.torque_limit, allow_inf=True)
@@ -105,15 +113,10 @@ class Scenario:
             raise ValueError(f"Scenario.torque_limit = {limit!r} is not allowed: it must be > 0 N m "
                              "(math.inf for no limit).")
         object.__setattr__(self, "torque_limit", limit)
-        try:
-            state = tuple(_real("initial_state", v) for v in self.initial_state)
-        except TypeError:  # a single number, not a sequence
-            state = ()
-        if len(state) != 4:
-            raise ValueError(f"Scenario.initial_state = {self.initial_state!r} is not allowed: it must hold four "
-                             "numbers [theta1, theta2, dtheta1, dtheta2].")
+        state = real_vector("Scenario.initial_state", self.initial_state, 4,
+                            "four finite numbers [theta1, theta2, dtheta1, dtheta2]")
         object.__setattr__(self, "initial_state", state)
-        if self.elbow not in ELBOW_BRANCHES:
+        if not isinstance(self.elbow, str) or self.elbow not in ELBOW_BRANCHES:
             raise ValueError(f"Scenario.elbow = {self.elbow!r} is not allowed: use 'down' (the paper's, "
                              "theta2 >= 0) or 'up'.")
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import real_number
-from .arm import ArmParams
+from ._validation import instance, real_array, real_number, real_vector
+from .arm import ArmParams, check_arm
 from .kinematics import UnreachableTargetError, inverse_kinematics, is_reachable
 
 __all__ = ["LineDwellCircle", "PAPER_PATH", "joint_reference", "reference_samples"]
@@ -67,13 +67,8 @@ class LineDwellCircle:
 
     def __post_init__(self) -> None:
         for name in ("start", "centre"):
-            try:
-                point = tuple(float(v) for v in getattr(self, name))
-            except (TypeError, ValueError):
-                point = ()
-            if len(point) != 2 or not all(math.isfinite(v) for v in point):
-                raise ValueError(f"LineDwellCircle.{name} = {getattr(self, name)!r} is not allowed: "
-                                 "it must be a pair of finite numbers (x, y) in metres.")
+            point = real_vector(f"LineDwellCircle.{name}", getattr(self, name), 2,
+                                "a pair of finite numbers (x, y) in metres")
             object.__setattr__(self, name, point)
         for name, allowed in (("radius", "> 0 (metres)"), ("period", "> 0 (seconds per lap)"),
                               ("line_end", "> 0 (seconds)")):
@@ -102,14 +97,14 @@ class LineDwellCircle:
         Parameters
         ----------
         t : float or array_like, shape (n,)
-            Time in s, ``t >= 0``.
+            Time in s, ``t >= 0``; finite numbers (NaN, text and booleans are refused).
 
         Returns
         -------
         x, y : float or ndarray, shape (n,)
             In m.
         """
-        t = np.asarray(t, dtype=float)
+        t = real_array("t", t, allowed="finite times in seconds")
         (x0, y0), (x1, y1) = self.start, self.circle_entry
         fraction = np.clip(t / self.line_end, 0.0, 1.0)
         direction = -1.0 if self.clockwise else 1.0
@@ -172,7 +167,9 @@ def reference_samples(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "do
     >>> print(np.round(x_d, 3), np.round(q_des[1], 4))
     [0.  0.2] [-0.1841  1.9391]
     """
-    t = np.atleast_1d(np.asarray(t, dtype=float))
+    instance("path", path, LineDwellCircle, "PAPER_PATH")
+    arm = check_arm(arm, "joint_reference")
+    t = np.atleast_1d(real_array("t", t, allowed="finite times in seconds"))
     x, y = path.position(t)
     try:
         theta1, theta2 = inverse_kinematics(x, y, arm, elbow=elbow)

@@ -62,10 +62,15 @@ has no gravity: set it in the engine (``g = arm.g`` along world -Z).
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ElementTree
 
-from .arm import ArmParams
-from .dynamics import MAX_SPEED
+from ._validation import is_real
+from .arm import MAX_SPEED, ArmParams
+
+# Characters an XML 1.0 document cannot hold at all, escaped or not (control characters but
+# tab, newline and carriage return; lone surrogates; U+FFFE and U+FFFF).
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
 
 __all__ = ["to_urdf", "ROD_RADIUS_FRACTION"]
 
@@ -102,7 +107,9 @@ def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -
     TypeError
         If ``arm`` is not an :class:`~twolink_lib.arm.ArmParams`.
     ValueError
-        If ``torque_limit`` is not finite and > 0, or ``name`` is empty.
+        If ``torque_limit`` is not a finite number > 0, or ``name`` is empty or
+        holds a character that XML cannot hold (a control character such as
+        ``"\x00"``). Characters XML must escape (``<``, ``&``, quotes) are escaped.
 
     Examples
     --------
@@ -119,15 +126,16 @@ def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -
     """
     if not isinstance(arm, ArmParams):
         raise TypeError(f"to_urdf() needs an ArmParams, not {type(arm).__name__}.")
-    try:
-        limit = float(torque_limit)
-    except (TypeError, ValueError):
-        limit = math.nan
+    limit = float(torque_limit) if is_real(torque_limit) else math.nan
     if not (math.isfinite(limit) and limit > 0):
         raise ValueError(f"torque_limit = {torque_limit!r} is not allowed: "
                          "a URDF effort limit must be a finite number > 0 in N m.")
     if not (isinstance(name, str) and name.strip()):
         raise ValueError(f"name = {name!r} is not allowed: the robot needs a non-empty name.")
+    bad = _NOT_XML.search(name)
+    if bad:
+        raise ValueError(f"name = {name!r} is not allowed: it holds {bad.group()!r}, a character that an XML "
+                         "file cannot hold; use letters, digits, '_' or '-'.")
 
     robot = ElementTree.Element("robot", name=name)
     ElementTree.SubElement(robot, "link", name="base")
@@ -152,7 +160,7 @@ def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -
 def _add_rod(robot, link_name: str, length: float, com: float, mass: float, inertia: float) -> None:
     """A link along local x: mass at ``com``, inertias as the module docstring explains."""
     radius = ROD_RADIUS_FRACTION * length
-    own_axis = min(mass * radius**2 / 2, inertia)
+    own_axis = min(mass * radius * radius / 2, inertia)   # a product: ** 2 can raise OverflowError
     link = ElementTree.SubElement(robot, "link", name=link_name)
     inertial = ElementTree.SubElement(link, "inertial")
     ElementTree.SubElement(inertial, "origin", xyz=f"{_number(com)} 0 0", rpy="0 0 0")
