@@ -1,0 +1,278 @@
+"""Checks for exercise 07 (linear analysis): the arm's linearisation and the sampled loop's stability.
+
+A draft, to become ``twolink_lib/checks/lesson07.py``. It uses only the
+library's public names; its reporting follows the check engine's format (a
+headline ``task: status. summary`` and indented ``label: text`` lines) and
+returns the engine's :class:`CheckResult`. Once inside the package, the small
+comparison loop here can be replaced by the engine's ``check_answers``.
+
+* :func:`check_linearization`: ``func(arm, q) -> (A, B)``; recognises a
+  missing gravity gradient, a sign error in it or in the damping, ``A``
+  transposed, ``M0`` for its inverse, and swapped blocks.
+* :func:`check_loop_stability`: ``func(arm, q, kp, ki, kd, dt) -> spectral radius``;
+  recognises the continuous plant's poles, a loop without the hold (plant
+  sampled by Euler), the D term without ``/ dt``, and the integral state kept
+  at ``Ki = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+import warnings
+
+import control as ct
+import numpy as np
+
+from . import PAPER_ARM, ArmParams
+from .checks import FAILED, NOT_ATTEMPTED, PASSED, CheckResult
+from .linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
+
+__all__ = ["check_linearization", "check_loop_stability"]
+
+_WIDTH = 100
+_TEST_ARM = ArmParams(L1=0.3, L2=0.2, r1=0.12, r2=0.09, m1=0.8, m2=0.4, b1=0.05, b2=0.15, g=3.7,
+                      I1=0.007, I2=0.002)
+_ARMS = ((PAPER_ARM, "PAPER_ARM"), (_TEST_ARM, "a test arm (L1=0.3, L2=0.2, g=3.7, b1=0.05, b2=0.15, ...)"))
+_POSES = ((0.7, -1.1), (math.pi / 2, 0.0), (0.3, 1.9), (-2.5, 1.2), (1.2, 0.4))
+
+
+def _report(task, status, summary, details=()) -> CheckResult:
+    lines = [textwrap.fill(f"{task}: {status}. {summary}", width=_WIDTH, subsequent_indent="  ",
+                           break_long_words=False, break_on_hyphens=False)]
+    pad = max([14] + [len(label) + 2 for label, _ in details])
+    for label, text in details:
+        lines.append(textwrap.fill(text, width=_WIDTH, initial_indent=f"  {label + ':':<{pad}}",
+                                   subsequent_indent=" " * (pad + 2), break_long_words=False,
+                                   break_on_hyphens=False))
+    message = "\n".join(lines)
+    print(message)
+    return CheckResult(task, status, message)
+
+
+def _show(value) -> str:
+    """A value on one line, as a student would print it (tuples part by part, 4 significant digits)."""
+    if value is None:
+        return "None"
+    if isinstance(value, (tuple, list)) and len(value) and not np.isscalar(value[0]):
+        return "(" + ", ".join(_show(part) for part in value) + ")"
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return repr(value)[:200]
+    text = np.array2string(array, separator=", ", max_line_width=10**9, formatter={"float_kind": lambda v: f"{v:.4g}"})
+    return " ".join(text.split())
+
+
+def _call(func, args):
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        return func(*args)
+
+
+def _run(task, func, cases, correct, mistakes, same, verified, unknown, shape_text) -> CheckResult:
+    """Compare ``func`` with ``correct`` on every case; on a wrong answer name the mistake that explains all."""
+    if not callable(func):
+        return _report(task, FAILED, f"expected a function, got {_show(func)}.",
+                       [("likely cause", "pass the function itself: check(my_function), not check(my_function()).")])
+    name = getattr(func, "__name__", task)
+    answers = []
+    for args, shown in cases:
+        try:
+            answers.append(_call(func, args))
+        except NotImplementedError:
+            return _report(task, NOT_ATTEMPTED, f"{name} still raises NotImplementedError: replace the line "
+                           "`raise NotImplementedError()` with your code, run that cell, then run this check again.")
+        except Exception as error:   # a check never raises because an answer is wrong
+            return _report(task, FAILED, f"{name} raised {type(error).__name__}: {error}",
+                           [("input", shown), ("likely cause", "run your function alone on this input and read "
+                                                               "the line the error points to.")])
+    wrong = [i for i, ((args, _), answer) in enumerate(zip(cases, answers)) if not same(correct(*args), answer)]
+    if not wrong:
+        return _report(task, PASSED, verified)
+    first = wrong[0]
+    args, shown = cases[first]
+    cause = shape_text(answers[first]) or ""
+    if not cause:
+        for text, mistake in mistakes:
+            if all(same(mistake(*cases[i][0]), answers[i]) for i in wrong):
+                cause = text
+                break
+    return _report(task, FAILED, f"{name} gave a wrong answer on input {first + 1} of {len(cases)}.",
+                   [("input", shown), ("expected", _show(correct(*args))), ("received", _show(answers[first])),
+                    ("likely cause", cause or unknown)])
+
+
+# --- task 1: the linearisation ---------------------------------------------------------------
+
+def _as_pair(answer):
+    try:
+        A, B = (np.asarray(part, dtype=float) for part in answer)
+    except (TypeError, ValueError):
+        return None
+    return (A, B) if A.shape == (4, 4) and B.shape == (4, 2) else None
+
+
+def _same_pair(expected, received) -> bool:
+    received = _as_pair(received)
+    return received is not None and all(np.allclose(r, e, rtol=1e-6, atol=1e-9 * max(1.0, np.abs(e).max()))
+                                        for e, r in zip(expected, received))
+
+
+def _matrices(arm, q, *, gravity=1.0, damping=1.0, invert=True):
+    """``(A, B)`` from M0, B, G0 with switches for the usual slips."""
+    M0, D, G0 = linearize(arm, q)
+    W = np.linalg.inv(M0) if invert else M0
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-gravity * W @ G0, -damping * W @ D]])
+    return A, np.vstack([np.zeros((2, 2)), W])
+
+
+def _correct_pair(arm, q):
+    P = arm_state_space(arm, q)
+    return P.A, P.B
+
+
+def _pair_shape(answer) -> str:
+    if answer is None:
+        return "your function returned None: it is missing its `return` statement."
+    if _as_pair(answer) is None:
+        return ("return two arrays, (A, B), of shapes (4, 4) and (4, 2): dx/dt = A x + B dtau with "
+                "x = [dq1, dq2, dq1_dot, dq2_dot].")
+    return ""
+
+
+def check_linearization(func) -> CheckResult:
+    """Check ``func(arm, q) -> (A, B)``: the arm linearised about the pose ``q`` at rest, in state space.
+
+    ``A = [[0, I], [-M0^-1 G0, -M0^-1 B]]``, ``B = [[0], [M0^-1]]`` with
+    ``M0 = M(q)``, the damping ``B = diag(b1, b2)`` and the gravity gradient
+    ``G0 = dg/dq``, for the state ``[dq, dq_dot]`` and the input ``dtau``.
+    Compared on 5 poses of two arms; recognises the gravity gradient missing,
+    its sign flipped (or the damping's), ``A`` transposed, ``M0`` where
+    ``M0^-1`` belongs and the two blocks of a row swapped.
+
+    Examples
+    --------
+    >>> from twolink_lib.linear import arm_state_space
+    >>> result = check_linearization(lambda arm, q: (arm_state_space(arm, q).A, arm_state_space(arm, q).B))
+    linearization: passed. Checked (A, B) on 5 poses of two arms (the paper's and one that differs in
+      every parameter, g = 3.7): A = [[0, I], [-M0^-1 G0, -M0^-1 B]] with the gravity gradient G0 =
+      dg/dq, and B = [[0], [M0^-1]], to 1e-6 (relative).
+    """
+    cases = [((arm, np.array(q)), f"q = [{q[0]:.6g}, {q[1]:.6g}] rad, arm = {text}")
+             for arm, text in _ARMS for q in _POSES]
+    mistakes = [
+        ("the gravity gradient is missing: at a pose at rest the holding torque cancels g(q0), but gravity still "
+         "changes with the pose, g(q0 + dq) = g(q0) + G0 dq with G0 = dg/dq, so A's lower-left block is "
+         "-M0^-1 G0, not zero.", lambda arm, q: _matrices(arm, q, gravity=0.0)),
+        ("the gravity term has the wrong sign: M0 ddq + B dq_dot + G0 dq = dtau gives ddq = M0^-1 (dtau - G0 dq "
+         "- B dq_dot), so A's lower-left block is -M0^-1 G0 (and G0 = dg/dq is itself negative straight up: "
+         "d/dq of cos is -sin).", lambda arm, q: _matrices(arm, q, gravity=-1.0)),
+        ("the damping term has the wrong sign: friction opposes motion, so A's lower-right block is -M0^-1 B.",
+         lambda arm, q: _matrices(arm, q, damping=-1.0)),
+        ("A is transposed: row i of A says what d(x_i)/dt depends on, so the identity block [0, I] is the top "
+         "row (the angles' rates are x[2:]), and the -M0^-1 G0, -M0^-1 B blocks are the bottom row.",
+         lambda arm, q: (_correct_pair(arm, q)[0].T, _correct_pair(arm, q)[1])),
+        ("M0 was used where its inverse belongs: ddq = M0^-1 (...), best np.linalg.solve(M0, ...) or "
+         "np.linalg.inv(M0).", lambda arm, q: _matrices(arm, q, invert=False)),
+        ("the two blocks of A's bottom row are swapped: x = [dq, dq_dot], so -M0^-1 G0 multiplies the angles "
+         "(columns 0, 1) and -M0^-1 B the rates (columns 2, 3).",
+         lambda arm, q: (np.block([[np.zeros((2, 2)), np.eye(2)], [_correct_pair(arm, q)[0][2:, 2:],
+                                                                   _correct_pair(arm, q)[0][2:, :2]]]),
+                         _correct_pair(arm, q)[1])),
+    ]
+    return _run("linearization", func, cases, _correct_pair, mistakes, _same_pair,
+                verified="Checked (A, B) on 5 poses of two arms (the paper's and one that differs in every "
+                         "parameter, g = 3.7): A = [[0, I], [-M0^-1 G0, -M0^-1 B]] with the gravity gradient "
+                         "G0 = dg/dq, and B = [[0], [M0^-1]], to 1e-6 (relative).",
+                unknown="compare each block alone: M0 = tl.mass_matrix(q, arm), B = tl.damping_matrix(arm), and "
+                        "G0 by finite differences of tl.gravity_vector (it is symmetric).",
+                shape_text=_pair_shape)
+
+
+# --- task 2: the sampled loop's stability ---------------------------------------------------------
+
+def _continuous_radius(arm, q, kp, ki, kd, dt):
+    """The mistake of judging the continuous plant: its largest pole real part is not a radius, but e^(s dt) is."""
+    poles = arm_state_space(arm, q).poles()
+    return float(np.exp(poles.real * dt).max())
+
+
+def _euler_radius(arm, q, kp, ki, kd, dt):
+    """The loop with the plant sampled by forward Euler, Ad = I + A dt, Bd = B dt (no exact hold)."""
+    P = arm_state_space(arm, q)
+    plant = ct.ss(np.eye(4) + P.A * dt, P.B * dt, P.C, P.D, dt)
+    pids = [pid_controller(kp[j], ki[j], kd[j], dt) for j in range(2)]
+    return spectral_radius(ct.feedback(plant * ct.append(*pids), np.eye(2)))
+
+
+def _d_without_dt(arm, q, kp, ki, kd, dt):
+    return loop_spectral_radius(arm, q, kp, ki, np.asarray(kd, dtype=float) * dt, dt)
+
+
+def _same_radius(expected, received) -> bool:
+    try:
+        value = float(received)
+    except (TypeError, ValueError):
+        return False
+    return math.isclose(value, expected, rel_tol=1e-6, abs_tol=1e-9)
+
+
+def _radius_shape(answer) -> str:
+    if answer is None:
+        return "your function returned None: it is missing its `return` statement."
+    if isinstance(answer, (bool, np.bool_)):
+        return "return the spectral radius (a number, the largest |pole|), not whether the loop is stable."
+    try:
+        float(answer)
+    except (TypeError, ValueError):
+        return ("return one number, the largest pole magnitude: np.abs(loop.poles()).max() "
+                "(not the poles themselves).")
+    return ""
+
+
+def check_loop_stability(func) -> CheckResult:
+    """Check ``func(arm, q, kp, ki, kd, dt) -> rho``, the spectral radius of the sampled closed loop.
+
+    The loop is the paper's PID per joint on the arm linearised at ``q`` and
+    sampled with a zero-order hold; ``rho`` is its largest pole magnitude
+    (stable when below 1). Compared on 8 poses and gain sets; recognises
+    e^(s dt) of the continuous plant's poles, the plant sampled by Euler
+    instead of the hold, and the D term without its ``/ dt``.
+
+    Examples
+    --------
+    >>> from twolink_lib.linear import loop_spectral_radius
+    >>> result = check_loop_stability(loop_spectral_radius)
+    loop_stability: passed. Checked the spectral radius of the sampled loop on 8 poses and gain sets (the
+      paper's, doubled Kp and Ki, P only, unused terms): the largest |pole| of the PID on the arm
+      linearised at q under a zero-order hold, to 1e-6 (relative).
+    """
+    paper = ((20.0, 20.0), (40.0, 40.0), (2.0, 0.1))
+    doubled = ((40.0, 40.0), (80.0, 80.0), (2.0, 0.1))
+    sets = [((0.3, 1.9), paper), ((math.pi / 2, 0.0), paper), ((0.36, 1.77), doubled), ((-0.5, 2.57), doubled),
+            ((math.pi / 2, 0.0), ((20.0, 20.0), (0.0, 0.0), (0.0, 0.0))),
+            ((1.2, 0.4), ((30.0, 5.0), (0.0, 10.0), (1.0, 0.0))),
+            ((-2.5, 1.2), ((10.0, 8.0), (5.0, 5.0), (0.5, 0.2)))]
+    cases = [((PAPER_ARM, np.array(q), kp, ki, kd, 0.01),
+              f"q = [{q[0]:.6g}, {q[1]:.6g}] rad, kp = {kp}, ki = {ki}, kd = {kd}, dt = 0.01 s, arm = PAPER_ARM")
+             for q, (kp, ki, kd) in sets]
+    cases.append(((_TEST_ARM, np.array((0.7, -1.1)), (15.0, 6.0), (20.0, 8.0), (0.8, 0.1), 0.005),
+                  "q = [0.7, -1.1] rad, kp = (15, 6), ki = (20, 8), kd = (0.8, 0.1), dt = 0.005 s, "
+                  f"arm = {_ARMS[1][1]}"))
+    mistakes = [
+        ("this is e^(s dt) of the continuous arm's poles, the plant alone: close the loop first (sampled plant, "
+         "PID states, feedback), then take the poles of the closed loop.", _continuous_radius),
+        ("the plant was sampled as Ad = I + A dt, Bd = B dt (Euler): the zero-order hold is exact, "
+         "ct.sample_system(plant, dt, method='zoh').", _euler_radius),
+        ("the D term lacks its / dt: D_k = (e_k - e_{k-1}) / dt, so the previous-error state enters the torque "
+         "with -Kd / dt and the error directly with Kp + Ki dt + Kd / dt.", _d_without_dt),
+    ]
+    return _run("loop_stability", func, cases, loop_spectral_radius, mistakes, _same_radius,
+                verified="Checked the spectral radius of the sampled loop on 8 poses and gain sets (the paper's, "
+                         "doubled Kp and Ki, P only, unused terms): the largest |pole| of the PID on the arm "
+                         "linearised at q under a zero-order hold, to 1e-6 (relative).",
+                unknown="build the loop step by step and print each part: the plant's A and B, the sampled plant, "
+                        "each joint's PID (its D entry is Kp + Ki dt + Kd / dt), then ct.feedback(plant * "
+                        "ct.append(K1, K2), np.eye(2)); a state left for a zero Ki keeps a pole at exactly 1.",
+                shape_text=_radius_shape)
