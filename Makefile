@@ -1,14 +1,18 @@
 # The course's commands. Two are all a user needs: `make lab` and `make test`.
-# Every target first makes sure .venv exists and matches environment.txt.
+# Every target first makes sure .venv exists and matches environment.txt (what a student needs);
+# test, notebooks, exercises and bench also install environment-test.txt (tests, grading, browser).
+# Once .venv is set up, no target but check-pins needs the network.
 
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 PY     := $(BIN)/python
-STAMP  := $(VENV)/.installed
+PIP_INSTALL := $(PY) -m pip install --quiet --disable-pip-version-check
+LAB_STAMP  := $(VENV)/.installed-lab
+TEST_STAMP := $(VENV)/.installed-test
 PORT   ?= 8866
 
-.PHONY: help setup lab test test-library test-notebooks bench notebooks exercises dashboard clean
+.PHONY: help setup setup-test check-pins lab test test-library test-notebooks bench notebooks exercises dashboard clean
 
 help:
 	@echo "make lab        set up .venv if needed and open JupyterLab on notebooks/"
@@ -17,33 +21,46 @@ help:
 	@echo "make notebooks  re-execute and save the lessons and solutions"
 	@echo "make exercises  regenerate exercises/ from solutions/ (never overwrites your edits)"
 	@echo "make dashboard  serve the tuning dashboard with Voila on 127.0.0.1:$(PORT)"
+	@echo "make check-pins ask the package index whether every pin has wheels for Python 3.11-3.13"
 
-$(STAMP): environment.txt pyproject.toml
+# The student's environment: environment.txt and the library, editable (setuptools is pinned there).
+$(LAB_STAMP): environment.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -r environment.txt
-	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
-	touch $(STAMP)
+	$(PIP_INSTALL) -r environment.txt
+	$(PIP_INSTALL) --no-deps --no-build-isolation -e .
+	touch $@
 
-setup: $(STAMP)
+# On top of it, what only tests, grading and the browser test need.
+$(TEST_STAMP): $(LAB_STAMP) environment-test.txt
+	$(PIP_INSTALL) -r environment.txt -r environment-test.txt
+	touch $@
+
+setup: $(LAB_STAMP)
+
+setup-test: $(TEST_STAMP)
 
 lab: setup
 	$(BIN)/jupyter lab --notebook-dir=. --LabApp.news_url=None $(if $(CI),--no-browser,) \
 		$(if $(filter 0,$(shell id -u)),--allow-root,) notebooks/00_start_here.ipynb
 
-test: setup
+test: setup-test
 	$(PY) tools/run_tests.py
 
-bench: setup
+bench: setup-test
 	$(PY) tools/bench.py
 
-notebooks: setup
+notebooks: setup-test
 	$(PY) tools/execute_notebooks.py notebooks solutions
 
-exercises: setup
+exercises: setup-test
 	$(PY) tools/make_exercises.py
 
 dashboard: setup
 	$(BIN)/voila --no-browser --Voila.ip=127.0.0.1 --port=$(PORT) notebooks/05_pid_tuning.ipynb
+
+# Needs the network: asks the package index about every pin of both files (no wheel is downloaded).
+check-pins: setup
+	$(PY) tools/check_pins.py
 
 clean:
 	rm -rf $(VENV) twolink_lib/__pycache__ tests/__pycache__ .hypothesis
