@@ -538,3 +538,22 @@ def test_octave_closed_loop_reproduces_the_library(octave_loop):
         return np.flatnonzero(np.any(np.abs(torques) >= 10 * (1 - 1e-12), axis=1)).tolist()
     assert saturated(tau) == saturated(result.tau) == [1], "joint 1 saturates at t = 0.01 s only"
     assert f"RMS error {1e3 * result.circle_rms:.2f} mm, max {1e3 * result.circle_max:.2f} mm" in stdout
+
+
+def test_lesson_06_side_by_side_quotes_the_real_lines():
+    """Each MATLAB line of lesson 06's side-by-side table is in matlab/, each Python line in lesson 04 or 06."""
+    cells = json.loads((ROOT / L06).read_text(encoding="utf-8"))["cells"]
+    (table,) = ["".join(c["source"]) for c in cells if c.get("id") == "cell-octave-table"]
+    matlab = "\n".join(path.read_text() for path in MATLAB_DIR.glob("*.m"))
+    python = "\n".join("".join(c["source"]) for lesson in ("04_closed_loop_pid", "06_matlab_vs_python")
+                       for c in json.loads((ROOT / "notebooks" / f"{lesson}.ipynb").read_text(encoding="utf-8"))["cells"]
+                       if c["cell_type"] == "code")
+    rows = [line.split(" | ") for line in table.splitlines() if line.startswith("| ") and "`" in line]
+    assert len(rows) >= 15
+    missing = []
+    for row in rows:
+        for column, source in ((1, matlab), (2, python)):
+            for quoted in re.findall(r"`([^`]+)`", row[column]):
+                if quoted not in source:
+                    missing.append(f"{'MATLAB' if column == 1 else 'Python'}: {quoted}")
+    assert not missing, "lines in the table that the code does not contain:\n" + "\n".join(missing)
