@@ -45,7 +45,6 @@ MATLAB_DIR = ROOT / "matlab"
 FRAGMENT_NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb")) + sorted((ROOT / "solutions").glob("*.ipynb"))
 OCTAVE = shutil.which("octave-cli")
 INSTALL = "GNU Octave is not installed: apt-get install octave octave-control (Debian/Ubuntu), then rerun"
-needs_octave = pytest.mark.skipif(OCTAVE is None, reason=INSTALL)
 FENCE = re.compile(r"^```matlab[ \t]*\n(.*?)^```[ \t]*$", re.MULTILINE | re.DOTALL)
 
 
@@ -437,9 +436,16 @@ def _driver(case: Case, fragment: Fragment, py: dict, folder: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
-@needs_octave
+@pytest.fixture(scope="session")
+def octave():
+    """octave-cli, or one skip (with how to install it) for every test that needs it."""
+    if OCTAVE is None:
+        pytest.skip(INSTALL)
+    return OCTAVE
+
+
 @pytest.mark.parametrize("case", CASES, ids=lambda case: case.id)
-def test_fragment_runs_in_octave_and_matches_python(case, tmp_path):
+def test_fragment_runs_in_octave_and_matches_python(case, tmp_path, octave):
     (fragment,) = _match(case, find_fragments([ROOT / case.notebook]))
     py = python_beside(fragment, case.later)
     for name in case.octave_lacks:
@@ -510,9 +516,7 @@ def test_matlab_folder_uses_no_octave_only_syntax(path):
 # --- the paper's closed loop, in Octave ------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def octave_loop(tmp_path_factory):
-    if OCTAVE is None:
-        pytest.skip(INSTALL)
+def octave_loop(tmp_path_factory, octave):
     folder = tmp_path_factory.mktemp("octave_loop")
     csv = folder / "paper_closed_loop.csv"
     script = f"addpath('{MATLAB_DIR}');\nshow_plots = false;\ncsv_file = '{csv}';\npaper_closed_loop\n"
