@@ -589,3 +589,117 @@ def test_urdf_escapes_names_that_xml_can_hold():
     assert ElementTree.fromstring(to_urdf(PAPER_ARM, name=name)).get("name") == name
     with pytest.raises(ValueError, match="torque_limit = True is not allowed"):
         to_urdf(PAPER_ARM, torque_limit=True)
+
+
+# --- issue 11: engines that neither hang nor cry wolf ---------------------------------------
+
+def stiff(t_final=1.0, **arm_changes):
+    return replace(paper_scenario(), t_final=t_final, arm=replace(PAPER_ARM, **arm_changes))
+
+
+@pytest.mark.parametrize("scenario, retry", [
+    (stiff(b1=10.0, b2=10.0), 32),                                         # heavy damping
+    (replace(paper_scenario(), t_final=1.0, initial_state=(math.pi / 2, 0.0, 9999.0, 0.0)), 128),  # fast start
+], ids=["damping-10", "start-9999-rad-s"])
+def test_a_stiff_arm_is_not_called_unstable_and_the_substeps_that_finish_are_named(scenario, retry):
+    with pytest.raises(SimulationError) as caught:
+        simulate(scenario)
+    message = str(caught.value)
+    assert "the gains are probably too high" not in message and "lower Kd or Kp" not in message
+    assert "the arm is stiff" in message and "beyond its stability bound of about 2.8" in message
+    assert f"With substeps={retry} the same run finishes" in message
+    assert np.isfinite(simulate(scenario, substeps=retry).q).all()   # and it does
+
+
+def test_a_stiff_arm_beyond_the_substep_bound_is_sent_to_an_implicit_method():
+    scenario = stiff(m2=1e-6, t_final=0.5)
+    with pytest.raises(SimulationError, match="more than the 4096 allowed, so use engine='reference' with "
+                                              "method='Radau' or 'BDF'"):
+        simulate(scenario)
+    result = simulate(stiff(b1=1e3, b2=1e3, t_final=0.5), engine="reference", method="Radau", rtol=1e-6, atol=1e-8)
+    assert np.isfinite(result.q).all()
+
+
+def test_a_truly_unstable_loop_keeps_its_message_although_it_is_stiff_at_the_end():
+    with pytest.raises(SimulationError, match="the gains are probably too high for dt = 0.01 s"):
+        simulate(replace(paper_scenario(), kp=(3000.0, 3000.0), torque_limit=1e6))
+
+
+@pytest.mark.parametrize("arm_changes", [{"m2": 1e-6}, {"b1": 1e3, "b2": 1e3}, {"b1": 1e300, "b2": 1e300}],
+                         ids=["m2=1e-6", "b=1e3", "b=1e300"])
+def test_the_reference_engine_stops_within_its_budget_on_a_stiff_arm(arm_changes):
+    import time
+
+    start = time.perf_counter()
+    with pytest.raises(SimulationError) as caught:
+        simulate(stiff(t_final=10.0, **arm_changes), engine="reference", max_evaluations=20_000)
+    assert time.perf_counter() - start < 10   # minutes (or forever) before the budget
+    message = str(caught.value)
+    assert "spent its budget of max_evaluations = 20,000" in message
+    assert "because the arm is stiff" in message and "method='Radau' or 'BDF'" in message
+
+
+def test_the_reference_budget_on_a_regular_arm_does_not_blame_stiffness():
+    with pytest.raises(SimulationError, match="max_evaluations = 1,000 .*raise max_evaluations") as caught:
+        simulate(paper_scenario(), engine="reference", max_evaluations=1000)
+    assert "stiff" not in str(caught.value)
+    with pytest.raises(ValueError, match="max_evaluations = 0 is not allowed"):
+        simulate(paper_scenario(), engine="reference", max_evaluations=0)
+
+
+def test_an_implicit_method_breaking_down_is_not_blamed_on_the_gains():
+    with pytest.raises(SimulationError) as caught:
+        simulate(stiff(b1=1e300, b2=1e300), engine="reference", method="Radau")
+    assert "broke down" in str(caught.value) and "gains" not in str(caught.value)
+
+
+def chaotic(t_final=10.0):
+    """The paper's gains times 100 with the torque saturated nearly always: a chaotic run."""
+    return replace(paper_scenario(), t_final=t_final, kp=(2000.0, 2000.0), ki=(4000.0, 4000.0), kd=(200.0, 10.0))
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_chaotic_saturated_run_says_it_is_not_reproducible(engine):
+    result = simulate(chaotic(t_final=3.0), engine=engine)
+    assert result.saturation > 0.5
+    assert result.reproducible is False
+    assert result.summary().endswith("so its metrics are one sample, not a value")
+
+
+def test_regular_runs_stay_reproducible_and_their_summary_is_unchanged():
+    paper = simulate(paper_scenario())
+    assert paper.reproducible and "reproducible" not in paper.summary()
+    saturated = simulate(replace(paper_scenario(), t_final=2.0, ki=(200.0, 200.0),
+                                 pid=PIDOptions(anti_windup="back-calculation", derivative="measurement",
+                                                derivative_filter=0.02)))
+    assert saturated.saturation > 0.2 and saturated.reproducible   # saturated, checked, and regular
+
+
+# --- issue 11: bounded memory and counts in simulate_batch ---------------------------------
+
+def test_batch_refuses_a_run_that_does_not_fit_its_memory_budget_before_allocating():
+    from twolink_lib import simulate_batch
+
+    with pytest.raises(ValueError, match=r"one run of 1,000,001 samples needs about 192 MB .*more than "
+                                         r"memory_budget = 100 MB"):
+        simulate_batch(replace(paper_scenario(), dt=1e-5), [20, 20], [40, 40], [2, 0.1], memory_budget=10**8)
+
+
+def test_batch_in_small_chunks_gives_the_same_metrics():
+    from twolink_lib import simulate_batch
+
+    scenario = replace(paper_scenario(), t_final=1.0, torque_limit=math.inf)
+    gains = {"kp": [[20, 20], [10, 10], [30, 5], [3000, 3000]], "ki": [40, 40], "kd": [2, 0.1]}
+    whole = simulate_batch(scenario, **gains)
+    chunked = simulate_batch(scenario, **gains, memory_budget=scenario.n_samples * 8 * 24)   # one run a chunk
+    assert np.array_equal(whole.circle_max, chunked.circle_max, equal_nan=True)
+    assert list(chunked.diverged) == [False, False, False, True]
+
+
+def test_batch_bounds_the_number_of_sets(monkeypatch):
+    from twolink_lib import simulate_batch
+
+    monkeypatch.setattr(importlib.import_module("twolink_lib.batch"), "MAX_SETS", 3)
+    with pytest.raises(ValueError, match="the number of gain sets N = 4 is not allowed: it must be a whole "
+                                         "number from 1 to 3"):
+        simulate_batch(paper_scenario(), np.full((4, 2), 20.0), [40, 40], [2, 0.1])

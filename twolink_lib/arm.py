@@ -182,6 +182,8 @@ def _derived_quantities(arm: ArmParams) -> dict[str, tuple[float, tuple[str, ...
                 (m22 * abs(g1 + g2) + abs(m12) * abs(g2 * cosine)) / det, (*fields_, "g"))
             quantities[f"the acceleration at {MAX_SPEED:g} rad/s, theta2 = {pose}"] = (
                 (m22 + abs(m12)) * coupling * MAX_SPEED * MAX_SPEED / det, fields_)
+            quantities[f"the damping's acceleration at {MAX_SPEED:g} rad/s, theta2 = {pose}"] = (
+                (m11 + abs(m12)) * max(arm.b1, arm.b2) * MAX_SPEED / det, (*fields_, "b1", "b2"))
     return quantities
 
 

@@ -33,11 +33,23 @@ from .metrics import RunMetrics, run_metrics
 from .scenario import Scenario
 from .trajectory import reference_samples
 
-__all__ = ["simulate_batch", "BatchMetrics"]
+__all__ = ["simulate_batch", "BatchMetrics", "MEMORY_BUDGET", "MAX_SETS"]
 
-# Runs simulated per call of the compiled kernel: bounds the memory of the
+# Runs simulated per call of the compiled kernel, at most: bounds the memory of the
 # histories (about 48 kB per run at 1,001 samples) whatever N is.
 _CHUNK = 256
+
+#: The default memory budget of one call, in bytes, for the histories of the runs
+#: simulated at once and the metrics' temporaries; the runs go in chunks that fit.
+MEMORY_BUDGET = 1 << 30
+
+#: More gain sets than this in one call is a typo (about 8 minutes of work on two cores).
+MAX_SETS = 1_000_000
+
+# Bytes per sample of one run: the history (4 states + 2 torques) and the metrics'
+# temporaries (hand position, errors, masks; 13 to 16 doubles measured with tracemalloc,
+# which does not see the compiled kernel's 6): 24 doubles, with a margin.
+_BYTES_PER_SAMPLE = 8 * 24
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,7 +87,8 @@ class BatchMetrics:
         return self.kp.shape[0]
 
 
-def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> BatchMetrics:
+def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8,
+                   memory_budget: int = MEMORY_BUDGET) -> BatchMetrics:
     """Simulate ``scenario`` once per PID gain set and return the metrics of every run.
 
     Everything but the gains comes from ``scenario`` (arm, path, ``dt``,
@@ -91,6 +104,11 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
         for every run, so a sweep over Kp and Kd can keep Ki fixed.
     substeps : int
         RK4 steps per control interval, as in ``simulate(..., engine="fast")``.
+    memory_budget : int
+        Bytes the call may use for the runs it simulates at once (default
+        :data:`MEMORY_BUDGET`, 1 GiB). The sets run in chunks that fit; if a
+        single run does not fit, the call is refused with the estimate before
+        anything is allocated.
 
     Returns
     -------
@@ -104,7 +122,9 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
         If ``scenario`` is not a Scenario.
     ValueError
         If a gain array has the wrong shape, the gain arrays disagree on N,
-        a gain is negative or not finite, or ``substeps`` is not a whole number >= 1.
+        a gain is negative or not finite, there are more than :data:`MAX_SETS`
+        sets, ``substeps`` is not a whole number from 1 to ``MAX_SUBSTEPS``, or
+        one run needs more memory than ``memory_budget``.
     UnreachableTargetError
         If the reference path leaves the workspace.
 
@@ -122,7 +142,10 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
         raise TypeError(f"simulate_batch() needs a Scenario, not {type(scenario).__name__}; "
                         "start from paper_scenario().")
     substeps = count("substeps", substeps, maximum=MAX_SUBSTEPS)
+    memory_budget = count("memory_budget", memory_budget, maximum=1 << 50)
     kp, ki, kd = gain_sets(kp=kp, ki=ki, kd=kd)
+    count("the number of gain sets N", kp.shape[0], maximum=MAX_SETS)
+    chunk = _chunk_size(scenario.n_samples, memory_budget)
 
     t = scenario.times
     xe_d, ye_d, q_des = reference_samples(scenario.path, t, scenario.arm, scenario.elbow)
@@ -130,14 +153,32 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8) -> Batc
     sets = kp.shape[0]
     metrics = {field.name: np.empty(sets) for field in fields(RunMetrics)}
     diverged = np.empty(sets, dtype=bool)
-    for first in range(0, sets, _CHUNK):
-        chunk = slice(first, first + _CHUNK)
-        states, tau, failed_at = _kernel.run_batch(args, kp[chunk], ki[chunk], kd[chunk], substeps)
+    for first in range(0, sets, chunk):
+        rows = slice(first, first + chunk)
+        states, tau, failed_at = _kernel.run_batch(args, kp[rows], ki[rows], kd[rows], substeps)
         for name, values in asdict(_metrics(scenario, t, states, q_des, tau, xe_d, ye_d)).items():
             values[failed_at >= 0] = math.nan
-            metrics[name][chunk] = values
-        diverged[chunk] = failed_at >= 0
+            metrics[name][rows] = values
+        diverged[rows] = failed_at >= 0
+        del states, tau
     return BatchMetrics(kp=kp, ki=ki, kd=kd, diverged=diverged, **metrics)
+
+
+def _chunk_size(samples: int, budget: int) -> int:
+    """How many runs of ``samples`` samples fit in ``budget`` bytes (at most _CHUNK), or a ValueError."""
+    per_run = samples * _BYTES_PER_SAMPLE
+    if per_run > budget:
+        raise ValueError(f"one run of {samples:,} samples needs about {_size(per_run)} (histories and metrics), "
+                         f"more than memory_budget = {_size(budget)}: raise dt, shorten t_final, or raise "
+                         "memory_budget if the machine has the memory.")
+    return min(_CHUNK, budget // per_run)
+
+
+def _size(nbytes: int) -> str:
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.3g} {unit}"
+    return f"{nbytes} bytes"
 
 
 def _metrics(scenario: Scenario, t, states, q_des, tau, xe_d, ye_d) -> RunMetrics:

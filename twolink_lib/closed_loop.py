@@ -13,6 +13,22 @@ with two ways of integrating the arm between samples:
 Both follow the same sample-and-hold rule: at ``t_k`` the controller reads
 the state and the reference at ``t_k`` and computes ``tau[k]``, which is held
 constant over ``[t_k, t_{k+1}]``.
+
+Neither engine hangs or cries wolf:
+
+* when the fast engine blows up, the arm's fastest mode ``|lambda|`` (the
+  linearised equations at the last sane state) tells a stiff arm from an
+  unstable loop: if ``h |lambda|`` (``h = dt / substeps``) exceeds RK4's
+  stability bound of about 2.8, the run is tried again with enough substeps,
+  and the error says whether that finished or whether the reference engine
+  with an implicit method is the way;
+* the reference engine stops after ``max_evaluations`` evaluations of the
+  equations of motion with a :class:`SimulationError` that says whether the
+  arm is stiff (and then to use ``method="Radau"`` or ``"BDF"``);
+* a run that saturates heavily is run a second time with twice the substeps
+  (or, for the reference engine, with the fast engine) and flagged
+  ``reproducible=False`` when the two disagree: its metrics then depend on
+  the integrator's round-off, as chaotic runs do.
 """
 
 from __future__ import annotations
@@ -24,19 +40,33 @@ import numpy as np
 
 from . import _kernel
 from ._validation import count, positive_number
-from .dynamics import MAX_ANGLE, MAX_SPEED, state_derivative
+from .dynamics import MAX_ANGLE, MAX_SPEED, acceleration_terms
 from .kinematics import hand_position
 from .metrics import RunMetrics, format_metrics, run_metrics
 from .pid import PID
 from .scenario import Scenario
 from .trajectory import reference_samples
 
-__all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "MAX_SUBSTEPS"]
+__all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "MAX_SUBSTEPS", "MAX_EVALUATIONS", "fastest_mode"]
 
 ENGINES = ("fast", "reference")
 
 #: More RK4 substeps than this per control interval is a typo: 64 already reach round-off.
 MAX_SUBSTEPS = 4096
+
+#: The reference engine's default budget of evaluations of the equations of motion: about 70
+#: times what the paper scenario needs (15,000), some 10 to 30 s of work.
+MAX_EVALUATIONS = 1_000_000
+
+# RK4's stability bound on the negative real axis is h |lambda| = 2.785; beyond it a stable
+# mode grows. Asking for 2.5 leaves a margin.
+_RK4_BOUND, _RK4_TARGET = 2.8, 2.5
+
+# A run is checked for sensitivity when more than this fraction of samples saturate, and
+# flagged not reproducible when a second integration differs from the first by more than
+# _SENSITIVE_ANGLE rad anywhere (regular saturated runs agree to about 1e-5 rad).
+_HEAVY_SATURATION = 0.05
+_SENSITIVE_ANGLE = 1e-3
 
 
 class SimulationError(RuntimeError):
@@ -72,6 +102,14 @@ class SimulationResult:
         Largest ``|tau|`` (N m).
     saturation : float
         Fraction of samples with at least one joint at its torque limit.
+    reproducible : bool
+        False when the run is sensitive to the integrator, so that its numbers
+        (the metrics above all) are one sample of a chaotic run and not
+        reproducible beyond their order of magnitude. Checked only for runs
+        that saturate on more than 5 % of samples: they are integrated a
+        second time (fast engine: twice the substeps; reference engine: the
+        fast engine with 16 substeps), and the flag is False when the joint
+        angles of the two differ by more than 1e-3 rad.
     """
 
     scenario: Scenario
@@ -89,6 +127,7 @@ class SimulationResult:
     max_joint_error: float
     peak_torque: float
     saturation: float
+    reproducible: bool = True
 
     @property
     def metrics(self) -> RunMetrics:
@@ -98,12 +137,20 @@ class SimulationResult:
                           saturation=self.saturation)
 
     def summary(self) -> str:
-        """The metrics as a few readable lines, with units (:func:`~twolink_lib.metrics.format_metrics`)."""
-        return format_metrics(self, "lines", circle_start=self.scenario.path.circle_start)
+        """The metrics as a few readable lines, with units (:func:`~twolink_lib.metrics.format_metrics`).
+
+        A run that is not :attr:`reproducible` says so in a last line.
+        """
+        text = format_metrics(self, "lines", circle_start=self.scenario.path.circle_start)
+        if not self.reproducible:
+            text += ("\nnot reproducible: this saturated run is chaotic, a second integration differs by more "
+                     f"than {_SENSITIVE_ANGLE:g} rad, so its metrics are one sample, not a value")
+        return text
 
 
 def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
-             method: str = "DOP853", rtol: float = 1e-10, atol: float = 1e-10) -> SimulationResult:
+             method: str = "DOP853", rtol: float = 1e-10, atol: float = 1e-10,
+             max_evaluations: int = MAX_EVALUATIONS) -> SimulationResult:
     """Simulate the closed loop described by ``scenario``.
 
     Parameters
@@ -116,9 +163,15 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
         ``"reference"``: ``scipy.integrate.solve_ivp`` per interval with
         ``method``, ``rtol`` and ``atol``.
     substeps : int
-        RK4 steps per control interval (fast engine), >= 1.
+        RK4 steps per control interval (fast engine), from 1 to :data:`MAX_SUBSTEPS`.
     method, rtol, atol
-        Passed to ``solve_ivp`` (reference engine).
+        Passed to ``solve_ivp`` (reference engine). For a stiff arm (heavy
+        damping on a light link) use the implicit ``"Radau"`` or ``"BDF"``.
+    max_evaluations : int
+        The reference engine's budget: it stops with a :class:`SimulationError`
+        after this many evaluations of the equations of motion (default
+        :data:`MAX_EVALUATIONS`, about 70 times what the paper scenario needs),
+        so a stiff arm never makes it run for minutes.
 
     Returns
     -------
@@ -127,8 +180,10 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
     Raises
     ------
     SimulationError
-        If the state becomes non-finite or leaves a sane bound; the message
-        names the time and the likely cause.
+        If the state becomes non-finite or leaves a sane bound (the message
+        names the time and the likely cause: unstable gains, no torque limit,
+        or a stiff arm that needs more substeps or the reference engine), or
+        the reference engine ran out of ``max_evaluations``.
     UnreachableTargetError
         If the reference path leaves the workspace (checked before simulating).
 
@@ -151,19 +206,105 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
         substeps = count("substeps", substeps, maximum=MAX_SUBSTEPS)
     else:
         rtol, atol = _check_solver_options(method, rtol, atol)
+        max_evaluations = count("max_evaluations", max_evaluations, maximum=10**12)
     t = scenario.times
     xe_d, ye_d, q_des = reference_samples(scenario.path, t, scenario.arm, scenario.elbow)
+    args = _kernel.pack(scenario, q_des)
     if engine == "fast":
-        states, tau, failed_at = _kernel.run(_kernel.pack(scenario, q_des), substeps)
+        states, tau, failed_at = _kernel.run(args, substeps)
+        if failed_at >= 0:
+            raise SimulationError(_fast_failure_message(scenario, args, states, tau, failed_at, substeps))
     else:
-        states, tau, failed_at = _run_reference(scenario, q_des, method, rtol, atol)
-    if failed_at >= 0:
-        raise SimulationError(_divergence_message(scenario, t[failed_at]))
+        states, tau, failed_at, broke_down = _run_reference(scenario, q_des, method, rtol, atol, max_evaluations)
+        if broke_down:
+            rate = fastest_mode(states[failed_at - 1], tau[failed_at - 1], args.coefficients)
+            raise SimulationError(f"the reference engine's method {method!r} broke down at t = {t[failed_at]:.3f} s "
+                                  f"on an arm so stiff that floating point cannot follow it (fastest mode |lambda| = "
+                                  f"{rate:.3g} 1/s); check the arm's damping, masses and inertias.")
+        if failed_at >= 0:
+            raise SimulationError(_divergence_message(scenario, t[failed_at]))
     q, dq = states[:, :2], states[:, 2:]
     xe, ye = hand_position(q, scenario.arm)
     metrics = run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)
+    reproducible = True
+    if metrics.saturation > _HEAVY_SATURATION:
+        reproducible = _agrees_with_a_second_run(args, states, engine, substeps)
     return SimulationResult(scenario=scenario, t=t, q=q, dq=dq, q_des=q_des, tau=tau, xe=xe, ye=ye,
-                            xe_d=xe_d, ye_d=ye_d, **asdict(metrics))
+                            xe_d=xe_d, ye_d=ye_d, **asdict(metrics), reproducible=reproducible)
+
+
+def _agrees_with_a_second_run(args, states, engine: str, substeps: int) -> bool:
+    """Whether a second integration of a heavily saturated run stays within _SENSITIVE_ANGLE rad of it.
+
+    Fast engine: twice the substeps (half as many at the bound); reference
+    engine: the fast engine with 16. A second run that fails proves nothing
+    either way, so the run counts as reproducible then.
+    """
+    if engine == "fast":
+        other = 2 * substeps if 2 * substeps <= MAX_SUBSTEPS else substeps // 2
+    else:
+        other = 16
+    second, _, failed_at = _kernel.run(args, max(other, 1))
+    if failed_at >= 0:
+        return True
+    return bool(np.abs(second[:, :2] - states[:, :2]).max() <= _SENSITIVE_ANGLE)
+
+
+def fastest_mode(x, tau, coefficients) -> float:
+    """``max |lambda|`` (1/s) of the arm's equations linearised at state ``x`` under the held torque ``tau``.
+
+    The eigenvalues of ``d(dx/dt)/dx`` by central differences (eight
+    evaluations); RK4 with step ``h`` is stable on this mode only while
+    ``h |lambda|`` stays below about 2.8, and an explicit solve_ivp method
+    needs about ``|lambda| / 3`` steps per second.
+
+    >>> from twolink_lib import PAPER_ARM
+    >>> round(fastest_mode([0.5, 1.0, 0.0, 0.0], [0.0, 0.0], PAPER_ARM.coefficients()))
+    19
+    """
+    x = np.asarray(x, dtype=float)
+    columns = []
+    for i in range(4):
+        step = 1e-6 * max(1.0, abs(x[i]))
+        plus, minus = x.copy(), x.copy()
+        plus[i] += step
+        minus[i] -= step
+        a_plus = acceleration_terms(*plus, tau[0], tau[1], coefficients)
+        a_minus = acceleration_terms(*minus, tau[0], tau[1], coefficients)
+        columns.append([float(i == 2), float(i == 3), (a_plus[0] - a_minus[0]) / (2 * step),
+                        (a_plus[1] - a_minus[1]) / (2 * step)])
+    with np.errstate(all="ignore"):
+        jacobian = np.array(columns).T
+        if not np.isfinite(jacobian).all():
+            return math.inf
+        return float(np.abs(np.linalg.eigvals(jacobian)).max())
+
+
+def _fast_failure_message(scenario: Scenario, args, states, tau, failed_at: int, substeps: int) -> str:
+    """Why the fast engine blew up: a stiff arm (and what finishes) or an unstable loop."""
+    time = scenario.times[failed_at]
+    last = failed_at - 1
+    rate = fastest_mode(states[last], tau[last], args.coefficients)
+    h = scenario.dt / substeps
+    if not h * rate > _RK4_BOUND:
+        return _divergence_message(scenario, time)
+    needed = math.ceil(scenario.dt * rate / _RK4_TARGET) if math.isfinite(rate) else math.inf
+    stiff = (f"the arm is stiff at t = {scenario.dt * last:.3f} s: its fastest mode is |lambda| = {rate:.3g} 1/s, "
+             f"and RK4 with {substeps} substeps (h = {h:.3g} s) has h |lambda| = {h * rate:.3g}, beyond its "
+             f"stability bound of about {_RK4_BOUND}")
+    implicit = "engine='reference' with method='Radau' or 'BDF' (implicit methods, made for stiff arms)"
+    if needed > MAX_SUBSTEPS:
+        return (f"the simulation diverged at t = {time:.3f} s: {stiff}; it would need about {needed:.3g} "
+                f"substeps, more than the {MAX_SUBSTEPS} allowed, so use {implicit}.")
+    retry = 1 << max(needed - 1, 1).bit_length()   # the next power of two
+    retry = min(max(retry, needed), MAX_SUBSTEPS)
+    _, _, failed_again = _kernel.run(args, retry)
+    if failed_again < 0:
+        return (f"the simulation diverged at t = {time:.3f} s: {stiff}. With substeps={retry} the same run "
+                f"finishes: call simulate(scenario, substeps={retry}), or use {implicit}.")
+    # More substeps diverge too: the loop itself is unstable, and the message is the usual one
+    # (the dashboard and the lessons print it).
+    return _divergence_message(scenario, time)
 
 
 def _divergence_message(scenario: Scenario, time: float) -> str:
@@ -176,29 +317,70 @@ def _divergence_message(scenario: Scenario, time: float) -> str:
     return f"the simulation diverged at t = {time:.3f} s: {cause}."
 
 
-def _run_reference(scenario: Scenario, q_des, method, rtol, atol):
-    """The paper's method: one ``solve_ivp`` call per control interval, torque held."""
+class _OutOfEvaluations(Exception):
+    """Raised inside solve_ivp's right-hand side when the evaluation budget is spent."""
+
+
+def _run_reference(scenario: Scenario, q_des, method, rtol, atol, max_evaluations: int = MAX_EVALUATIONS):
+    """The paper's method: one ``solve_ivp`` call per control interval, torque held.
+
+    The right-hand side is :func:`~twolink_lib.dynamics.acceleration_terms`,
+    the formulas :func:`~twolink_lib.dynamics.state_derivative` checks its
+    arguments for, called directly; it counts its evaluations and stops the
+    run when ``max_evaluations`` are spent. Returns ``(states, tau, failed_at,
+    broke_down)``, ``broke_down`` True when the solver itself failed on the arm.
+    """
     from scipy.integrate import solve_ivp  # scipy costs ~0.5 s to import; only this engine needs it
 
-    n, dt, arm = scenario.n_samples, scenario.dt, scenario.arm
+    n, dt = scenario.n_samples, scenario.dt
+    coefficients = scenario.arm.coefficients()
     pid = PID(scenario.kp, scenario.ki, scenario.kd, dt, limit=scenario.torque_limit, options=scenario.pid)
     states = np.empty((n, 4))
     tau = np.empty((n, 2))
     states[0] = scenario.initial_state
+    spent = 0
+
+    def derivative(t, x, torque):
+        nonlocal spent
+        spent += 1
+        if spent > max_evaluations:
+            raise _OutOfEvaluations
+        acceleration1, acceleration2 = acceleration_terms(x[0], x[1], x[2], x[3], torque[0], torque[1],
+                                                          coefficients)
+        return np.array([x[2], x[3], acceleration1, acceleration2])
+
     for k in range(n):
         tau[k] = pid.step(q_des[k], states[k, :2])
         if k == n - 1:
             break
-        with np.errstate(all="ignore"):
-            solution = solve_ivp(state_derivative, (k * dt, (k + 1) * dt), states[k], method=method,
-                                 rtol=rtol, atol=atol, args=(tau[k], arm), events=_too_fast)
+        try:
+            with np.errstate(all="ignore"):
+                solution = solve_ivp(derivative, (k * dt, (k + 1) * dt), states[k], method=method,
+                                     rtol=rtol, atol=atol, args=(tau[k],), events=_too_fast)
+        except _OutOfEvaluations:
+            raise SimulationError(_budget_message(scenario, states[k], tau[k], k, method, max_evaluations)) from None
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):   # an implicit method meeting inf or NaN
+            states[k + 1:] = np.nan
+            return states, tau, k + 1, True
         states[k + 1] = solution.y[:, -1]
         if solution.status != 0 or not _sane(states[k + 1]):
-            return states, tau, k + 1
-    return states, tau, -1
+            return states, tau, k + 1, False
+    return states, tau, -1, False
 
 
-def _too_fast(t, x, tau, arm):
+def _budget_message(scenario: Scenario, x, tau, k: int, method: str, budget: int) -> str:
+    rate = fastest_mode(x, tau, scenario.arm.coefficients())
+    where = (f"the reference engine stopped at t = {k * scenario.dt:.3f} s of {scenario.t_final:g} s: it spent "
+             f"its budget of max_evaluations = {budget:,} evaluations of the equations of motion")
+    if method in ("Radau", "BDF", "LSODA") or not scenario.dt * rate > 30:
+        return (f"{where} (method {method!r}, fastest mode |lambda| = {rate:.3g} 1/s); raise max_evaluations, "
+                "loosen rtol and atol, or use the fast engine.")
+    return (f"{where}, because the arm is stiff: its fastest mode is |lambda| = {rate:.3g} 1/s, and the explicit "
+            f"method {method!r} needs about |lambda| / 3 = {rate / 3:.3g} steps per simulated second to stay "
+            "stable. Use method='Radau' or 'BDF' (implicit, made for stiff arms), or raise max_evaluations.")
+
+
+def _too_fast(t, x, tau):
     """Crosses zero when a joint passes the speed bound; ends the interval there.
 
     Without it a blown-up run makes solve_ivp crawl through the rest of the
