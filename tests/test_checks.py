@@ -14,15 +14,40 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from twolink_lib import (PAPER_GAINS, coriolis_matrix, damping_matrix, forward_kinematics, gravity_vector,
-                         inverse_kinematics, mass_matrix, paper_scenario, state_derivative)
-from twolink_lib import checks
-from twolink_lib.checks import lesson05
-from twolink_lib.checks import (FAILED, NOT_ATTEMPTED, PASSED, CheckResult, TuningSpec, check_control_loop,
-                                check_forward_kinematics, check_inverse_kinematics, check_kinetic_energy,
-                                check_mass_matrix, check_matlab_acceleration, check_matlab_column,
-                                check_matlab_final_state, check_matlab_state_split, check_pid_step,
-                                check_potential_energy, check_state_derivative, check_tuning, response_metrics)
+from twolink_lib import (
+    PAPER_GAINS,
+    checks,
+    coriolis_matrix,
+    damping_matrix,
+    forward_kinematics,
+    gravity_vector,
+    inverse_kinematics,
+    mass_matrix,
+    paper_scenario,
+    state_derivative,
+)
+from twolink_lib.checks import (
+    FAILED,
+    NOT_ATTEMPTED,
+    PASSED,
+    CheckResult,
+    TuningSpec,
+    check_control_loop,
+    check_forward_kinematics,
+    check_inverse_kinematics,
+    check_kinetic_energy,
+    check_mass_matrix,
+    check_matlab_acceleration,
+    check_matlab_column,
+    check_matlab_final_state,
+    check_matlab_state_split,
+    check_pid_step,
+    check_potential_energy,
+    check_state_derivative,
+    check_tuning,
+    lesson05,
+    response_metrics,
+)
 
 SOLUTION_GAINS = ((20.0, 20.0), (160.0, 80.0), (1.5, 0.1))
 

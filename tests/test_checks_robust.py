@@ -6,15 +6,21 @@ Each wrong answer is written as a student coming from MATLAB would write it.
 import sys
 
 import numpy as np
-from scipy.integrate import solve_ivp
 import pytest
-
-from twolink_lib import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
-from twolink_lib.checks import (check_control_loop, check_forward_kinematics, check_tuning, check_kinetic_energy, check_mass_matrix,
-                                check_matlab_state_split, check_potential_energy, check_state_derivative)
-
+from scipy.integrate import solve_ivp
 from test_checks import assert_accepted, assert_rejected
 
+from twolink_lib import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
+from twolink_lib.checks import (
+    check_control_loop,
+    check_forward_kinematics,
+    check_kinetic_energy,
+    check_mass_matrix,
+    check_matlab_state_split,
+    check_potential_energy,
+    check_state_derivative,
+    check_tuning,
+)
 
 # --- inputs changed in place -------------------------------------------------------------------
 

@@ -27,7 +27,7 @@ says which gain to move and why.
 Where things are: ``_engine`` (the result type, the report, the comparison
 loop and mistake recognition), ``_diagnosis`` (reading a failed call: the student's line, `*` for `@`,
 1-based slices, shapes in words, inputs changed in place), ``_inputs`` (the inputs and hints several
-checks share), and one module per lesson, ``lesson01`` to ``lesson06``.
+checks share), and one module per lesson, ``lesson01`` to ``lesson07``.
 
 Conventions are the library's: radians, ``theta2`` relative to link 1, state
 ``x = [theta1, theta2, dtheta1, dtheta2]``, SI units.
@@ -40,8 +40,8 @@ from .lesson02 import check_forward_kinematics, check_inverse_kinematics
 from .lesson03 import check_state_derivative
 from .lesson04 import check_control_loop, check_pid_step
 from .lesson05 import check_tuning
-from .lesson06 import (check_matlab_acceleration, check_matlab_column, check_matlab_final_state,
-                       check_matlab_state_split)
+from .lesson06 import check_matlab_acceleration, check_matlab_column, check_matlab_final_state, check_matlab_state_split
+from .lesson07 import check_linearization, check_loop_stability
 
 __all__ = ["CheckResult", "PASSED", "FAILED", "NOT_ATTEMPTED",
            "check_potential_energy", "check_kinetic_energy", "check_mass_matrix",
@@ -49,4 +49,4 @@ __all__ = ["CheckResult", "PASSED", "FAILED", "NOT_ATTEMPTED",
            "check_pid_step", "check_control_loop",
            "TuningSpec", "TUNING_SPEC", "ResponseMetrics", "response_metrics", "check_tuning",
            "check_matlab_state_split", "check_matlab_column", "check_matlab_acceleration",
-           "check_matlab_final_state"]
+           "check_matlab_final_state", "check_linearization", "check_loop_stability"]

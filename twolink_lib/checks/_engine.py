@@ -20,9 +20,16 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ._diagnosis import (STUDENT_FAILURES, changed_in_place, copies, failing_line, one_based_slice,
-                         parameter_names, shape_words, star_for_matmul)
-
+from ._diagnosis import (
+    STUDENT_FAILURES,
+    changed_in_place,
+    copies,
+    failing_line,
+    one_based_slice,
+    parameter_names,
+    shape_words,
+    star_for_matmul,
+)
 
 PASSED = "passed"
 FAILED = "not yet right"

@@ -14,7 +14,6 @@ import numpy as np
 from ..arm import PAPER_ARM, ArmParams
 from ._engine import Mistake
 
-
 #: An arm unlike the paper's in every parameter, so that swapping L1 and L2,
 #: r and L, forgetting an inertia or writing g = 9.81 instead of arm.g changes the answer.
 TEST_ARM = ArmParams(L1=0.3, L2=0.2, r1=0.12, r2=0.09, m1=0.8, m2=0.4, b1=0.05, b2=0.15, g=3.7,

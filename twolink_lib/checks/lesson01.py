@@ -14,7 +14,7 @@ import numpy as np
 
 from ..arm import ArmParams
 from ..dynamics import energy, mass_matrix
-from ._engine import Case, CheckResult, Mistake, NO_ANSWER, check_answers, guarded
+from ._engine import NO_ANSWER, Case, CheckResult, Mistake, check_answers, guarded
 from ._inputs import ARMS, BOTH_ARMS, DEGREES, HARD_CODED_G, angle_sets, degrees_mistakes, random_inputs, vector
 
 

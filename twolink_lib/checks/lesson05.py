@@ -16,11 +16,18 @@ import numpy as np
 from ..closed_loop import SimulationError, SimulationResult, simulate
 from ..dynamics import mass_matrix
 from ..kinematics import jacobian
-from ..metrics import (TUNING_SPEC, ResponseMetrics, TuningSpec, at_torque_limit, circle_phase, format_metrics,
-                       response_metrics)
+from ..metrics import (
+    TUNING_SPEC,
+    ResponseMetrics,
+    TuningSpec,
+    at_torque_limit,
+    circle_phase,
+    format_metrics,
+    response_metrics,
+)
 from ..scenario import PAPER_GAINS, Scenario, paper_scenario
 from ._diagnosis import STUDENT_FAILURES
-from ._engine import CheckResult, FAILED, PASSED, guarded, not_attempted, quietly, report
+from ._engine import FAILED, PASSED, CheckResult, guarded, not_attempted, quietly, report
 from ._inputs import wrapped
 
 

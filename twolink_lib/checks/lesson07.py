@@ -1,106 +1,33 @@
-"""Checks for exercise 07 (linear analysis): the arm's linearisation and the sampled loop's stability.
+"""Checks of exercise 07, linear analysis: the arm linearised in state space, and the sampled loop's stability.
 
-A draft, to become ``twolink_lib/checks/lesson07.py``. It uses only the
-library's public names; its reporting follows the check engine's format (a
-headline ``task: status. summary`` and indented ``label: text`` lines) and
-returns the engine's :class:`CheckResult`. Once inside the package, the small
-comparison loop here can be replaced by the engine's ``check_answers``.
-
-* :func:`check_linearization`: ``func(arm, q) -> (A, B)``; recognises a
-  missing gravity gradient, a sign error in it or in the damping, ``A``
-  transposed, ``M0`` for its inverse, and swapped blocks.
-* :func:`check_loop_stability`: ``func(arm, q, kp, ki, kd, dt) -> spectral radius``;
-  recognises the continuous plant's poles, a loop without the hold (plant
-  sampled by Euler), the D term without ``/ dt``, and the integral state kept
-  at ``Ki = 0``.
+Task 1 compares ``(A, B)`` of the arm linearised about a pose at rest on five
+poses of two arms; task 2 compares the spectral radius of the paper's
+sampled PID loop on eight poses and gain sets. Each known mistake (no
+gravity gradient, a sign, a transposed ``A``, an Euler-sampled plant, a D
+term without its ``/ dt``, ...) is computed on purpose and named only if it
+explains every wrong answer.
 """
 
 from __future__ import annotations
 
 import math
-import textwrap
-import warnings
 
 import control as ct
 import numpy as np
 
-from . import PAPER_ARM, ArmParams
-from .checks import FAILED, NOT_ATTEMPTED, PASSED, CheckResult
-from .linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
+from ..arm import PAPER_ARM
+from ..linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
+from ._engine import Case, CheckResult, Mistake, check_answers, guarded
+from ._inputs import ARMS, TEST_ARM
 
 __all__ = ["check_linearization", "check_loop_stability"]
 
-_WIDTH = 100
-_TEST_ARM = ArmParams(L1=0.3, L2=0.2, r1=0.12, r2=0.09, m1=0.8, m2=0.4, b1=0.05, b2=0.15, g=3.7,
-                      I1=0.007, I2=0.002)
-_ARMS = ((PAPER_ARM, "PAPER_ARM"), (_TEST_ARM, "a test arm (L1=0.3, L2=0.2, g=3.7, b1=0.05, b2=0.15, ...)"))
 _POSES = ((0.7, -1.1), (math.pi / 2, 0.0), (0.3, 1.9), (-2.5, 1.2), (1.2, 0.4))
 
 
-def _report(task, status, summary, details=()) -> CheckResult:
-    lines = [textwrap.fill(f"{task}: {status}. {summary}", width=_WIDTH, subsequent_indent="  ",
-                           break_long_words=False, break_on_hyphens=False)]
-    pad = max([14] + [len(label) + 2 for label, _ in details])
-    for label, text in details:
-        lines.append(textwrap.fill(text, width=_WIDTH, initial_indent=f"  {label + ':':<{pad}}",
-                                   subsequent_indent=" " * (pad + 2), break_long_words=False,
-                                   break_on_hyphens=False))
-    message = "\n".join(lines)
-    print(message)
-    return CheckResult(task, status, message)
-
-
-def _show(value) -> str:
-    """A value on one line, as a student would print it (tuples part by part, 4 significant digits)."""
-    if value is None:
-        return "None"
-    if isinstance(value, (tuple, list)) and len(value) and not np.isscalar(value[0]):
-        return "(" + ", ".join(_show(part) for part in value) + ")"
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return repr(value)[:200]
-    text = np.array2string(array, separator=", ", max_line_width=10**9, formatter={"float_kind": lambda v: f"{v:.4g}"})
-    return " ".join(text.split())
-
-
-def _call(func, args):
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore")
-        return func(*args)
-
-
-def _run(task, func, cases, correct, mistakes, same, verified, unknown, shape_text) -> CheckResult:
-    """Compare ``func`` with ``correct`` on every case; on a wrong answer name the mistake that explains all."""
-    if not callable(func):
-        return _report(task, FAILED, f"expected a function, got {_show(func)}.",
-                       [("likely cause", "pass the function itself: check(my_function), not check(my_function()).")])
-    name = getattr(func, "__name__", task)
-    answers = []
-    for args, shown in cases:
-        try:
-            answers.append(_call(func, args))
-        except NotImplementedError:
-            return _report(task, NOT_ATTEMPTED, f"{name} still raises NotImplementedError: replace the line "
-                           "`raise NotImplementedError()` with your code, run that cell, then run this check again.")
-        except Exception as error:   # a check never raises because an answer is wrong
-            return _report(task, FAILED, f"{name} raised {type(error).__name__}: {error}",
-                           [("input", shown), ("likely cause", "run your function alone on this input and read "
-                                                               "the line the error points to.")])
-    wrong = [i for i, ((args, _), answer) in enumerate(zip(cases, answers)) if not same(correct(*args), answer)]
-    if not wrong:
-        return _report(task, PASSED, verified)
-    first = wrong[0]
-    args, shown = cases[first]
-    cause = shape_text(answers[first]) or ""
-    if not cause:
-        for text, mistake in mistakes:
-            if all(same(mistake(*cases[i][0]), answers[i]) for i in wrong):
-                cause = text
-                break
-    return _report(task, FAILED, f"{name} gave a wrong answer on input {first + 1} of {len(cases)}.",
-                   [("input", shown), ("expected", _show(correct(*args))), ("received", _show(answers[first])),
-                    ("likely cause", cause or unknown)])
+def _first_shape_problem(describe):
+    """An ``explain`` for the engine: the first answer whose form is wrong, in ``describe``'s words."""
+    return lambda cases, answers: next((text for text in map(describe, answers) if text), "")
 
 
 # --- task 1: the linearisation ---------------------------------------------------------------
@@ -141,6 +68,7 @@ def _pair_shape(answer) -> str:
     return ""
 
 
+@guarded
 def check_linearization(func) -> CheckResult:
     """Check ``func(arm, q) -> (A, B)``: the arm linearised about the pose ``q`` at rest, in state space.
 
@@ -159,8 +87,8 @@ def check_linearization(func) -> CheckResult:
       every parameter, g = 3.7): A = [[0, I], [-M0^-1 G0, -M0^-1 B]] with the gravity gradient G0 =
       dg/dq, and B = [[0], [M0^-1]], to 1e-6 (relative).
     """
-    cases = [((arm, np.array(q)), f"q = [{q[0]:.6g}, {q[1]:.6g}] rad, arm = {text}")
-             for arm, text in _ARMS for q in _POSES]
+    cases = [Case((arm, np.array(q)), f"q = [{q[0]:.6g}, {q[1]:.6g}] rad, arm = {text}")
+             for arm, text in ARMS for q in _POSES]
     mistakes = [
         ("the gravity gradient is missing: at a pose at rest the holding torque cancels g(q0), but gravity still "
          "changes with the pose, g(q0 + dq) = g(q0) + G0 dq with G0 = dg/dq, so A's lower-left block is "
@@ -181,13 +109,14 @@ def check_linearization(func) -> CheckResult:
                                                                    _correct_pair(arm, q)[0][2:, :2]]]),
                          _correct_pair(arm, q)[1])),
     ]
-    return _run("linearization", func, cases, _correct_pair, mistakes, _same_pair,
+    return check_answers("linearization", func, cases, _correct_pair, [Mistake(*m) for m in mistakes],
+                         same=_same_pair, explain=_first_shape_problem(_pair_shape),
                 verified="Checked (A, B) on 5 poses of two arms (the paper's and one that differs in every "
                          "parameter, g = 3.7): A = [[0, I], [-M0^-1 G0, -M0^-1 B]] with the gravity gradient "
                          "G0 = dg/dq, and B = [[0], [M0^-1]], to 1e-6 (relative).",
                 unknown="compare each block alone: M0 = tl.mass_matrix(q, arm), B = tl.damping_matrix(arm), and "
                         "G0 by finite differences of tl.gravity_vector (it is symmetric).",
-                shape_text=_pair_shape)
+)
 
 
 # --- task 2: the sampled loop's stability ---------------------------------------------------------
@@ -231,6 +160,7 @@ def _radius_shape(answer) -> str:
     return ""
 
 
+@guarded
 def check_loop_stability(func) -> CheckResult:
     """Check ``func(arm, q, kp, ki, kd, dt) -> rho``, the spectral radius of the sampled closed loop.
 
@@ -254,12 +184,12 @@ def check_loop_stability(func) -> CheckResult:
             ((math.pi / 2, 0.0), ((20.0, 20.0), (0.0, 0.0), (0.0, 0.0))),
             ((1.2, 0.4), ((30.0, 5.0), (0.0, 10.0), (1.0, 0.0))),
             ((-2.5, 1.2), ((10.0, 8.0), (5.0, 5.0), (0.5, 0.2)))]
-    cases = [((PAPER_ARM, np.array(q), kp, ki, kd, 0.01),
-              f"q = [{q[0]:.6g}, {q[1]:.6g}] rad, kp = {kp}, ki = {ki}, kd = {kd}, dt = 0.01 s, arm = PAPER_ARM")
+    cases = [Case((PAPER_ARM, np.array(q), kp, ki, kd, 0.01),
+                  f"q = [{q[0]:.6g}, {q[1]:.6g}] rad, kp = {kp}, ki = {ki}, kd = {kd}, dt = 0.01 s, arm = PAPER_ARM")
              for q, (kp, ki, kd) in sets]
-    cases.append(((_TEST_ARM, np.array((0.7, -1.1)), (15.0, 6.0), (20.0, 8.0), (0.8, 0.1), 0.005),
-                  "q = [0.7, -1.1] rad, kp = (15, 6), ki = (20, 8), kd = (0.8, 0.1), dt = 0.005 s, "
-                  f"arm = {_ARMS[1][1]}"))
+    cases.append(Case((TEST_ARM, np.array((0.7, -1.1)), (15.0, 6.0), (20.0, 8.0), (0.8, 0.1), 0.005),
+                      "q = [0.7, -1.1] rad, kp = (15, 6), ki = (20, 8), kd = (0.8, 0.1), dt = 0.005 s, "
+                      f"arm = {ARMS[1][1]}"))
     mistakes = [
         ("this is e^(s dt) of the continuous arm's poles, the plant alone: close the loop first (sampled plant, "
          "PID states, feedback), then take the poles of the closed loop.", _continuous_radius),
@@ -268,11 +198,12 @@ def check_loop_stability(func) -> CheckResult:
         ("the D term lacks its / dt: D_k = (e_k - e_{k-1}) / dt, so the previous-error state enters the torque "
          "with -Kd / dt and the error directly with Kp + Ki dt + Kd / dt.", _d_without_dt),
     ]
-    return _run("loop_stability", func, cases, loop_spectral_radius, mistakes, _same_radius,
+    return check_answers("loop_stability", func, cases, loop_spectral_radius, [Mistake(*m) for m in mistakes],
+                         same=_same_radius, explain=_first_shape_problem(_radius_shape),
                 verified="Checked the spectral radius of the sampled loop on 8 poses and gain sets (the paper's, "
                          "doubled Kp and Ki, P only, unused terms): the largest |pole| of the PID on the arm "
                          "linearised at q under a zero-order hold, to 1e-6 (relative).",
                 unknown="build the loop step by step and print each part: the plant's A and B, the sampled plant, "
                         "each joint's PID (its D entry is Kp + Ki dt + Kd / dt), then ct.feedback(plant * "
                         "ct.append(K1, K2), np.eye(2)); a state left for a zero Ki keeps a pole at exactly 1.",
-                shape_text=_radius_shape)
+)
