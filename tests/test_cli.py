@@ -1,8 +1,11 @@
 """The command line: a CSV round trip at full precision and one-line errors."""
 
 import csv
+import os
+import stat
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,3 +100,65 @@ def test_cli_leaves_the_callers_backend_alone(tmp_path):
     before = matplotlib.get_backend()
     assert main(["simulate", "--csv", str(tmp_path / "c.csv"), "--plot", str(tmp_path / "c.png")]) == 0
     assert matplotlib.get_backend() == before
+
+
+# --- issue 11: paths that loop, fill up or coincide, and writes that fail half-way --------
+
+def one_line_error(completed):
+    assert completed.returncode == 2, completed
+    assert "Traceback" not in completed.stderr
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1, completed.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize("target", ["loop/out.csv", "loop"])
+def test_a_symlink_loop_exits_2_with_one_line(tmp_path, target):
+    (tmp_path / "loop").symlink_to("loop")
+    line = one_line_error(run("simulate", "--csv", target, cwd=tmp_path))
+    assert f"--csv {target}: cannot resolve the path" in line
+
+
+def test_a_full_device_names_the_file_not_none(tmp_path):
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full here")
+    line = one_line_error(run("simulate", "--csv", "/dev/full", cwd=tmp_path))
+    assert line.endswith("cannot write /dev/full: No space left on device")
+    assert "None" not in line
+
+
+@pytest.mark.parametrize("plot", ["same.png", "./same.png", "link.png", "hard.png"])
+def test_csv_and_plot_on_one_file_are_refused(tmp_path, plot):
+    (tmp_path / "same.png").write_text("keep me")
+    (tmp_path / "link.png").symlink_to("same.png")
+    os.link(tmp_path / "same.png", tmp_path / "hard.png")
+    line = one_line_error(run("simulate", "--csv", "same.png", "--plot", plot, cwd=tmp_path))
+    assert "are the same file" in line
+    assert (tmp_path / "same.png").read_text() == "keep me"
+
+
+def test_a_write_that_fails_half_way_leaves_the_old_csv_and_no_temporary(tmp_path, monkeypatch, paper_result):
+    import twolink_lib.cli as cli
+
+    target = tmp_path / "out.csv"
+    target.write_text("the previous run\n")
+    rows = cli._rows(paper_result)
+
+    def half_then_fail(result):
+        yield from rows[:500]
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cli, "_rows", half_then_fail)
+    with pytest.raises(OSError):
+        cli.write_csv(paper_result, target)
+    assert target.read_text() == "the previous run\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.csv"]
+
+
+def test_written_files_get_ordinary_permissions(tmp_path):
+    assert main(["simulate", "--csv", str(tmp_path / "a.csv"), "--plot", str(tmp_path / "a.png")]) == 0
+    umask = os.umask(0)
+    os.umask(umask)
+    for name in ("a.csv", "a.png"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o666 & ~umask
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "a.png"]

@@ -7,6 +7,12 @@ metrics. Every expected failure (bad argument, unwritable file, diverging
 run) ends with exit status 2 and one line on standard error, never a
 traceback.
 
+Files are written atomically: into a temporary file in the same folder, then
+renamed over the target with ``os.replace``, so a failed write never leaves
+half a CSV (or clobbers the file that was there). The CSV and the plot must
+be two different files, compared after resolving links. A target that is not
+a regular file (``/dev/stdout``, a pipe) is written directly.
+
 Example::
 
     python -m twolink_lib simulate --scenario paper --csv paper.csv --plot paper.png
@@ -15,8 +21,12 @@ Example::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import os
+import stat
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -66,10 +76,49 @@ def write_csv(result: SimulationResult, path: Path) -> None:
 
     ``repr`` of a float is the shortest text that reads back to the same double.
     """
-    with open(path, "w", newline="") as handle:
+    with _atomic(Path(path), "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(CSV_COLUMNS)
         writer.writerows([repr(float(v)) for v in row] for row in _rows(result))
+
+
+@contextlib.contextmanager
+def _atomic(path: Path, mode: str, **options):
+    """Open a temporary file next to ``path``; on success it replaces ``path``, on failure it is removed.
+
+    A target that exists but is not a regular file (a device, a pipe) cannot
+    be replaced, so it is written directly.
+    """
+    try:
+        regular = stat.S_ISREG(path.stat().st_mode)
+    except FileNotFoundError:
+        regular = True
+    if not regular:
+        with open(path, mode, **options) as handle:
+            yield handle
+        return
+    descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
+    try:
+        os.chmod(temporary, _permissions(path))   # mkstemp's 0o600, not what open() would have made
+        with open(descriptor, mode, **options) as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temporary)
+        raise
+
+
+def _permissions(path: Path) -> int:
+    """The mode ``path`` has, or the one ``open`` would give a new file (0o666 less the umask)."""
+    try:
+        return stat.S_IMODE(path.stat().st_mode)
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def _image_formats() -> set[str]:
@@ -85,18 +134,40 @@ def _save_plot(result: SimulationResult, path: Path) -> None:
 
     # A bare Figure renders straight to the file: no backend is chosen or changed.
     figure = plot_paper_figures(result, Figure(figsize=PAPER_FIGURE_SIZE, layout="constrained"))
-    figure.savefig(path, dpi=120)
+    with _atomic(path, "wb") as handle:
+        figure.savefig(handle, dpi=120, format=path.suffix.lstrip(".").lower())
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """Whether two existing paths are one file (hard links too)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 2 on any error)."""
     arguments = _parser().parse_args(argv)
     prog = "python -m twolink_lib"
+    resolved = {}
     for option in ("csv", "plot"):
         path = getattr(arguments, option)
-        if path is not None and not path.parent.resolve().is_dir():
+        if path is None:
+            continue
+        try:
+            resolved[option] = path.resolve()
+            folder_exists = path.parent.resolve().is_dir()
+        except (OSError, RuntimeError) as error:   # a symlink loop: RuntimeError before Python 3.13
+            print(f"{prog}: error: --{option} {path}: cannot resolve the path ({error})", file=sys.stderr)
+            return 2
+        if not folder_exists:
             print(f"{prog}: error: --{option} {path}: the folder {path.parent} does not exist", file=sys.stderr)
             return 2
+    if len(resolved) == 2 and (resolved["csv"] == resolved["plot"] or _same_file(arguments.csv, arguments.plot)):
+        print(f"{prog}: error: --csv {arguments.csv} and --plot {arguments.plot} are the same file; "
+              "give two different paths", file=sys.stderr)
+        return 2
     if arguments.plot is not None:
         formats = _image_formats()
         if arguments.plot.suffix.lstrip(".").lower() not in formats:
@@ -104,16 +175,19 @@ def main(argv: list[str] | None = None) -> int:
                   f"{', '.join('.' + f for f in sorted(formats))}", file=sys.stderr)
             return 2
     scenario = SCENARIOS[arguments.scenario]()
+    writing = arguments.csv
     try:
         result = simulate(scenario, engine=arguments.engine)
         write_csv(result, arguments.csv)
         if arguments.plot is not None:
+            writing = arguments.plot
             _save_plot(result, arguments.plot)
     except (SimulationError, UnreachableTargetError) as error:
         print(f"{prog}: error: {error}", file=sys.stderr)
         return 2
     except OSError as error:
-        print(f"{prog}: error: cannot write {error.filename}: {error.strerror}", file=sys.stderr)
+        target = error.filename or writing
+        print(f"{prog}: error: cannot write {target}: {error.strerror or error}", file=sys.stderr)
         return 2
     print(f"scenario {arguments.scenario!r}, engine {arguments.engine!r}: "
           f"{scenario.n_samples} samples written to {arguments.csv}")
