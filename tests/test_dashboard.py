@@ -14,14 +14,26 @@ from matplotlib.figure import Figure
 from twolink_lib import PIDOptions, paper_scenario, simulate
 from twolink_lib.dashboard import (
     DEFAULT_VALUES,
+    GAIN_NAMES,
     GAIN_RANGES,
+    HEAT_MAP_PLANES,
+    HEAT_MAP_SIZE,
     PRESETS,
     SAMPLE_TIMES,
+    STABILITY_LIMITS,
+    STABILITY_POSES,
     T_FINAL,
     TORQUE_LIMIT_RANGE,
     DashboardFigure,
+    HeatMapFigure,
+    compute_heat_map,
+    compute_stability_limits,
+    hand_error,
+    heat_map_key,
     run_dashboard_model,
     scenario_from_values,
+    slider_maximum,
+    stability_segments,
 )
 
 # No torque limit and Kd2 far above what joint 2's small inertia allows: blows up at t = 0.32 s.
@@ -238,15 +250,30 @@ def test_a_diverged_run_leaves_the_last_good_plot_and_says_so():
     good = run_dashboard_model({**DEFAULT_VALUES, "kd1": 1.0}, first)
     plots.show(good)
     plots.redraw()
+    axes = limits(plots)
     wild = run_dashboard_model(DIVERGING, good)
     plots.show(wild)
     plots.redraw()
     np.testing.assert_array_equal(plots.angle_lines[0].get_ydata(), good.result.q[:, 0])
     np.testing.assert_array_equal(plots.previous_path_line.get_xdata(), first.result.xe)
     assert plots.warning.get_visible() and "Diverged" in plots.warning.get_text()
-    assert not any(line.get_visible() for line in plots.limit_lines)   # no limit: none drawn
+    # The axes and the limits drawn are the shown run's (10 N m), not the wild one's (none).
+    assert limits(plots) == axes
+    assert [line.get_ydata()[0] for line in plots.limit_lines] == [-10.0, 10.0]
+    assert all(line.get_visible() for line in plots.limit_lines)
     plots.show(run_dashboard_model(DEFAULT_VALUES, wild))
     assert not plots.warning.get_visible()
+
+
+def test_a_good_run_without_a_limit_gets_an_axis_from_its_peak_torque():
+    first = first_run()
+    plots = agg_dashboard(first)
+    free = run_dashboard_model({**DEFAULT_VALUES, "torque_limit": math.inf}, first)
+    plots.show(free)
+    peak = np.abs(free.result.tau).max()
+    low, high = plots.torque_axes.get_ylim()
+    assert low == -high and peak < high < 1.25 * 1.5 * peak
+    assert not any(line.get_visible() for line in plots.limit_lines)
 
 
 def test_the_torque_axis_follows_the_limit():
@@ -313,7 +340,7 @@ def test_the_widgets_drive_the_model(ipympl_backend):
 
     dashboard.limit_switch.value = False
     assert dashboard.controls["torque_limit"].disabled
-    dashboard.controls["kd2"].value = 2.0
+    dashboard.controls["kp2"].value = 100.0   # no limit and Kp2 far beyond its limits (26 and 50): diverges
     assert dashboard.state.diverged and "#b00020" in dashboard.metrics.value
     assert "diverged" in dashboard.metrics.value
 
@@ -321,3 +348,197 @@ def test_the_widgets_drive_the_model(ipympl_backend):
     assert dashboard.state.scenario == paper_scenario() and dashboard.state.previous is None
     assert dashboard.preset.value == "paper gains" and dashboard.limit_switch.value
     assert "application/vnd.jupyter.widget-view+json" in dashboard._repr_mimebundle_()
+
+
+# --- the slider ranges come from the sampled loop's stability limits (lesson 07) ------------------
+
+@pytest.fixture(scope="module")
+def fresh_limits():
+    return compute_stability_limits()   # imports python-control: about a second
+
+
+def test_the_written_out_limits_are_the_computed_ones(fresh_limits):
+    assert set(fresh_limits) == set(STABILITY_LIMITS) == set(GAIN_NAMES)
+    for name, poses in STABILITY_LIMITS.items():
+        for pose, written in poses.items():
+            assert written == pytest.approx(fresh_limits[name][pose], rel=6e-4, abs=1e-9), (name, pose)
+
+
+def test_the_bent_pose_is_lesson_07s():
+    from twolink_lib import PAPER_ARM, PAPER_PATH, joint_reference
+
+    np.testing.assert_allclose(STABILITY_POSES["bent"], joint_reference(PAPER_PATH, [6.0], PAPER_ARM)[0])
+    assert STABILITY_POSES["start"] == tuple(paper_scenario().initial_state[:2])
+
+
+@pytest.mark.parametrize("name", GAIN_NAMES)
+def test_each_bar_says_where_the_loop_is_stable(name):
+    """The bar's colour at 41 points of each slider against the spectral radius itself, at both poses."""
+    from twolink_lib import PAPER_ARM
+    from twolink_lib.linear import loop_spectral_radius
+
+    low, high, _ = GAIN_RANGES[name]
+    pieces = stability_segments(name)
+    assert pieces[0][0] == low and pieces[-1][1] == high
+    assert all(a[1] == b[0] for a, b in zip(pieces[:-1], pieces[1:]))
+    for value in np.linspace(low, high, 41):
+        gains = {term: list(PAPER_GAINS_LISTS[term]) for term in ("kp", "ki", "kd")}
+        gains[name[:2]][int(name[2]) - 1] = value
+        stable = sum(loop_spectral_radius(PAPER_ARM, q, gains["kp"], gains["ki"], gains["kd"], 0.01) < 1
+                     for q in STABILITY_POSES.values())
+        shown = next(count for start, end, count in pieces if start <= value <= end)
+        edges = [edge for start, end, _ in pieces for edge in (start, end)]
+        if min(abs(value - edge) for edge in edges) > 1e-3 * high:   # not on an edge, where both count
+            assert shown == stable, f"{name} = {value:g}"
+
+
+PAPER_GAINS_LISTS = {"kp": (20.0, 20.0), "ki": (40.0, 40.0), "kd": (2.0, 0.1)}
+
+
+def test_the_sliders_span_about_twice_the_limit_at_the_start():
+    assert GAIN_RANGES["kd2"][1] == 0.4                                   # was 2: 90 % of it unstable at the start
+    assert 0.4 < STABILITY_LIMITS["kd2"]["start"][1] / GAIN_RANGES["kd2"][1] < 0.5
+    for name in GAIN_NAMES:
+        top = slider_maximum(name)
+        start_limit = STABILITY_LIMITS[name]["start"][1]
+        assert top >= max(preset[name] for preset in PRESETS.values())   # every preset reachable
+        assert top <= max(2.5 * start_limit, *(preset[name] for preset in PRESETS.values())), name
+        assert DEFAULT_VALUES[name] < min(start_limit, top)               # the paper's value is stable at the start
+
+
+# --- the tracking-error panel -----------------------------------------------------------------
+
+def test_the_hand_error_is_what_the_circle_metrics_summarise(paper_result):
+    error = hand_error(paper_result)
+    on_circle = paper_result.t >= paper_result.scenario.path.circle_start - 1e-9
+    assert 1e-3 * np.sqrt(np.mean(error[on_circle] ** 2)) == pytest.approx(paper_result.circle_rms, rel=1e-9)
+    assert 1e-3 * error[on_circle].max() == pytest.approx(paper_result.circle_max, rel=1e-9)
+
+
+def test_the_error_panel_draws_the_run_and_the_spec():
+    first = first_run()
+    plots = agg_dashboard(first)
+    np.testing.assert_array_equal(plots.error_line.get_ydata(), hand_error(first.result))
+    labels = [line.get_label() for line in plots.error_axes.get_lines()]
+    assert "spec max 4.0 mm" in labels and "spec RMS 1.5 mm" in labels
+    assert plots.rms_line.get_ydata()[0] == pytest.approx(2.76, abs=0.005)
+    second = run_dashboard_model({**DEFAULT_VALUES, "ki1": 80.0}, first)
+    plots.show(second)
+    np.testing.assert_array_equal(plots.previous_error_line.get_ydata(), hand_error(first.result))
+
+
+# --- redrawing only what changed ----------------------------------------------------------------
+
+def test_moving_the_arm_time_repaints_the_arm_alone_and_exactly():
+    first = first_run()
+    plots = agg_dashboard(first)
+    second = run_dashboard_model({**DEFAULT_VALUES, "kp1": 60.0}, first)
+    plots.show(second)
+    plots.redraw()
+    drawn = []
+    original = plots.figure.draw_artist
+    plots.figure.draw_artist = lambda artist: (drawn.append(artist), original(artist))
+    plots.show(run_dashboard_model({**second.values, "arm_time": 2.5}, second))
+    plots.redraw()
+    assert set(drawn) == {*plots.cursors, plots.arm_line, plots.hand_target}
+    quick = pixels(plots.figure)
+    plots.figure.canvas.draw()
+    np.testing.assert_array_equal(quick, pixels(plots.figure))
+
+
+# --- the live heat map --------------------------------------------------------------------------
+
+def test_a_heat_map_cell_is_the_run_of_its_gains():
+    heat = compute_heat_map(DEFAULT_VALUES, ("kp2", "kd2"), size=5)
+    assert heat.circle_rms.shape == (5, 5) and heat.plane == ("kp2", "kd2")
+    np.testing.assert_allclose(heat.x, np.linspace(0.0, 100.0, 5))
+    np.testing.assert_allclose(heat.y, np.linspace(0.0, 0.4, 5))
+    row, column = 1, 2                                    # kd2 = 0.1, kp2 = 50
+    single = simulate(scenario_from_values({**DEFAULT_VALUES, "kp2": 50.0, "kd2": 0.1}), substeps=heat.substeps)
+    assert heat.circle_rms[row, column] == pytest.approx(single.circle_rms, rel=1e-9)
+    assert not heat.meets_spec.any() or heat.meets_spec.sum() < heat.meets_spec.size
+
+
+def test_the_heat_maps_coarser_steps_agree_with_the_dashboards_runs():
+    from twolink_lib import simulate_batch
+
+    heat = compute_heat_map(DEFAULT_VALUES, ("kp1", "kd1"), size=8)
+    grid_x, grid_y = np.meshgrid(heat.x, heat.y)
+    kp = np.column_stack([grid_x.ravel(), np.full(grid_x.size, 20.0)])
+    kd = np.column_stack([grid_y.ravel(), np.full(grid_y.size, 0.1)])
+    fine = simulate_batch(paper_scenario(), kp, (40.0, 40.0), kd, substeps=8).circle_rms.reshape(heat.x.size, -1)
+    calm = ~heat.saturated & ~heat.diverged
+    np.testing.assert_allclose(heat.circle_rms[calm], fine[calm], rtol=1e-4)
+    np.testing.assert_allclose(heat.circle_rms[~calm & ~heat.diverged], fine[~calm & ~heat.diverged], rtol=0.1)
+
+
+def test_the_heat_map_key_ignores_the_planes_gains_and_the_arm_time():
+    plane = ("kp1", "kd1")
+    key = heat_map_key(DEFAULT_VALUES, plane)
+    assert heat_map_key({**DEFAULT_VALUES, "kp1": 99.0, "kd1": 0.5, "arm_time": 1.0}, plane) == key
+    assert heat_map_key({**DEFAULT_VALUES, "ki1": 41.0}, plane) != key
+    assert heat_map_key(DEFAULT_VALUES, ("kp2", "kd2")) != key
+    with pytest.raises(ValueError, match="is not offered"):
+        compute_heat_map(DEFAULT_VALUES, ("kp1", "kp2"))
+
+
+@pytest.mark.slow
+def test_a_full_heat_map_update_time(capsys):
+    """Measured, not asserted tightly: the time depends on this shared machine's load (reported)."""
+    compute_heat_map(DEFAULT_VALUES, ("kp1", "kd1"), size=2)   # the compiled loop loaded
+    times = [compute_heat_map({**DEFAULT_VALUES, "ki1": 40.0 + k}, ("kp1", "kd1")).seconds for k in range(3)]
+    with capsys.disabled():
+        print(f"\n[heat map] {HEAT_MAP_SIZE} x {HEAT_MAP_SIZE} runs: {', '.join(f'{t:.2f}' for t in times)} s "
+              f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
+    assert min(times) < 10.0
+
+
+def test_the_heat_map_figure_marks_the_gains_and_greys_diverged_runs():
+    heat = compute_heat_map({**DEFAULT_VALUES, "torque_limit": math.inf}, ("kp2", "kd2"), size=6)
+    assert heat.diverged.any()
+    figure = Figure()
+    FigureCanvasAgg(figure)
+    picture = HeatMapFigure(figure, heat, DEFAULT_VALUES)
+    figure.canvas.draw()
+    assert picture.image.get_array().mask[heat.diverged].all()
+    assert picture.marker.get_offsets().tolist() == [[20.0, 0.1]]
+    picture.move_marker({**DEFAULT_VALUES, "kp2": 35.0})
+    assert picture.marker.get_offsets().tolist() == [[35.0, 0.1]]
+    assert "6 x 6 runs" in picture.axes.get_title()
+
+
+# ipympl's own toolbar trips a traitlets deprecation on every figure; not ours to fix.
+@pytest.mark.filterwarnings("ignore:Passing unrecognized arguments to super\\(Toolbar\\):DeprecationWarning")
+def test_play_moves_the_arm_without_simulating(ipympl_backend):
+    from twolink_lib.dashboard import TuningDashboard
+
+    dashboard = TuningDashboard()
+    result = dashboard.state.result
+    dashboard.play.value = 25
+    assert dashboard.controls["arm_time"].value == pytest.approx(2.5)
+    assert dashboard.state.result is result and dashboard.state.values["arm_time"] == pytest.approx(2.5)
+    dashboard.controls["arm_time"].value = 4.0
+    assert dashboard.play.value == 40
+
+
+@pytest.mark.filterwarnings("ignore:Passing unrecognized arguments to super\\(Toolbar\\):DeprecationWarning")
+def test_the_heat_map_panel_computes_only_when_open(ipympl_backend):
+    from twolink_lib.dashboard import TuningDashboard
+
+    dashboard = TuningDashboard()
+    assert dashboard.panels.selected_index is None and dashboard.heat_map is None
+    dashboard.controls["ki1"].value = 50.0
+    assert dashboard.heat_map is None                         # closed: nothing computed
+    dashboard._heat_size = 6                                  # small, for the test's speed
+    dashboard.panels.selected_index = 0
+    first = dashboard.heat_map.heat
+    assert first.plane == HEAT_MAP_PLANES["joint 1: Kp x Kd"] and first.key == heat_map_key(dashboard.values(),
+                                                                                              first.plane)
+    dashboard.controls["kp1"].value = 30.0                    # a gain of the plane: the marker moves
+    assert dashboard.heat_map.heat is first
+    assert dashboard.heat_map.marker.get_offsets().tolist() == [[30.0, 2.0]]
+    dashboard.controls["ki2"].value = 60.0                    # any other control: a new map
+    assert dashboard.heat_map.heat is not first
+    dashboard.plane.value = HEAT_MAP_PLANES["joint 2: Kp x Ki"]
+    assert dashboard.heat_map.heat.plane == ("kp2", "ki2")
+    assert dashboard.heat_map.marker.get_offsets().tolist() == [[20.0, 60.0]]
