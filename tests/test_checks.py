@@ -36,6 +36,8 @@ from twolink_lib.checks import (
     check_forward_kinematics,
     check_inverse_kinematics,
     check_kinetic_energy,
+    check_linearization,
+    check_loop_stability,
     check_mass_matrix,
     check_matlab_acceleration,
     check_matlab_column,
@@ -48,6 +50,7 @@ from twolink_lib.checks import (
     lesson05,
     response_metrics,
 )
+from twolink_lib.linear import arm_state_space, linearize, loop_spectral_radius
 
 SOLUTION_GAINS = ((20.0, 20.0), (160.0, 80.0), (1.5, 0.1))
 
@@ -499,7 +502,7 @@ def test_matlab_checks_accept_right_translations():
 FUNCTION_CHECKS = [check_potential_energy, check_kinetic_energy, check_mass_matrix, check_forward_kinematics,
                    check_inverse_kinematics, check_state_derivative, check_pid_step, check_control_loop,
                    check_matlab_state_split, check_matlab_column, check_matlab_acceleration,
-                   check_matlab_final_state]
+                   check_matlab_final_state, check_linearization, check_loop_stability]
 
 
 def placeholder(*args):
@@ -621,3 +624,52 @@ def test_a_mistake_matching_only_the_first_wrong_input_falls_back_to_the_generic
             return (arm.L1 * np.cos(q[0]) + arm.L2 * np.cos(q[1]), arm.L1 * np.sin(q[0]) + arm.L2 * np.sin(q[1]))
         return x + 0.01, y
     assert_rejected(check_forward_kinematics(wrong), "draw the two links")
+
+
+# --- 07: linear analysis -------------------------------------------------------------------------
+
+def state_space_with(*, gravity=1.0, damping=1.0, invert=True, transpose=False):
+    """The arm linearised in state space, (A, B), with one of the usual slips switched on."""
+    def linearised(arm, q):
+        M0, B, G0 = linearize(arm, q)
+        W = np.linalg.inv(M0) if invert else M0
+        A = np.block([[np.zeros((2, 2)), np.eye(2)], [-gravity * W @ G0, -damping * W @ B]])
+        return (A.T if transpose else A), np.vstack([np.zeros((2, 2)), W])
+    return linearised
+
+
+def test_the_linearisation_check_accepts_the_library_and_a_hand_built_answer(capsys):
+    assert check_linearization(lambda arm, q: (arm_state_space(arm, q).A, arm_state_space(arm, q).B)).passed
+    assert check_linearization(state_space_with()).passed
+    assert check_linearization(lambda arm, q: tuple(map(np.ndarray.tolist, state_space_with()(arm, q)))).passed
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (state_space_with(gravity=0.0), "the gravity gradient is missing"),
+    (state_space_with(gravity=-1.0), "the gravity term has the wrong sign"),
+    (state_space_with(damping=-1.0), "the damping term has the wrong sign"),
+    (state_space_with(transpose=True), "A is transposed"),
+    (state_space_with(invert=False), "M0 was used where its inverse belongs"),
+    (lambda arm, q: None, "missing its `return` statement"),
+])
+def test_the_linearisation_check_names_each_slip(wrong, hint, capsys):
+    assert_rejected(check_linearization(wrong), hint, capsys)
+
+
+def d_without_dt(arm, q, kp, ki, kd, dt):
+    return loop_spectral_radius(arm, q, kp, ki, np.asarray(kd, dtype=float) * dt, dt)
+
+
+def open_loop_radius(arm, q, kp, ki, kd, dt):
+    return float(np.exp(arm_state_space(arm, q).poles().real * dt).max())
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (d_without_dt, "the D term lacks its / dt"),
+    (open_loop_radius, "e^(s dt) of the continuous arm's poles"),
+    (lambda *args: loop_spectral_radius(*args) < 1, "not whether the loop is stable"),
+])
+def test_the_stability_check_names_each_slip(wrong, hint, capsys):
+    assert check_loop_stability(loop_spectral_radius).passed
+    capsys.readouterr()
+    assert_rejected(check_loop_stability(wrong), hint, capsys)

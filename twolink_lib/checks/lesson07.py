@@ -27,7 +27,9 @@ _POSES = ((0.7, -1.1), (math.pi / 2, 0.0), (0.3, 1.9), (-2.5, 1.2), (1.2, 0.4))
 
 def _first_shape_problem(describe):
     """An ``explain`` for the engine: the first answer whose form is wrong, in ``describe``'s words."""
-    return lambda cases, answers: next((text for text in map(describe, answers) if text), "")
+    # Text is left to the engine, which says that an answer should be numbers.
+    return lambda cases, answers: next((text for text in map(describe, answers)
+                                        if text and not any(isinstance(a, str) for a in answers)), "")
 
 
 # --- task 1: the linearisation ---------------------------------------------------------------
