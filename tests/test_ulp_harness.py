@@ -1,0 +1,32 @@
+"""The one-ulp harness really changes the rounding it claims to, in the library's compiled code too."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from tools.run_tests import one_ulp_environment
+
+PROBE = """
+import numpy as np
+from twolink_lib import mass_matrix, paper_scenario, simulate, PAPER_ARM
+print(repr(float(np.cos(0.3))))
+print(repr(float(mass_matrix([0.0, 0.7], PAPER_ARM)[0, 1])))
+print(repr(float(simulate(paper_scenario()).q[-1, 0])))
+"""
+
+
+def run_probe(environment):
+    completed = subprocess.run([sys.executable, "-c", PROBE], env=environment, capture_output=True, text=True,
+                               timeout=300, check=True)
+    return [float(line) for line in completed.stdout.split()]
+
+
+def test_the_harness_moves_cos_by_an_ulp_and_reaches_the_compiled_kernel(tmp_path):
+    exact = run_probe({**os.environ, "TWOLINK_ULP_HARNESS": "0"})
+    shifted = run_probe(one_ulp_environment(str(tmp_path)))
+    assert shifted[0] == np.nextafter(exact[0], np.inf)   # cos one ulp up
+    assert shifted[1] != exact[1]                     # the model's formulas see the shifted cos
+    assert shifted[2] != exact[2]                     # and so does the compiled closed loop
+    assert abs(shifted[2] - exact[2]) < 1e-9          # by round-off, not by a different model
