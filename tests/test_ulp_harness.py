@@ -10,9 +10,9 @@ from tools.run_tests import one_ulp_environment
 
 PROBE = """
 import numpy as np
-from twolink_lib import mass_matrix, paper_scenario, simulate, PAPER_ARM
+from twolink_lib import PAPER_ARM, forward_kinematics, paper_scenario, simulate
 print(repr(float(np.cos(0.3))))
-print(repr(float(mass_matrix([0.0, 0.7], PAPER_ARM)[0, 1])))
+print(repr(float(forward_kinematics([0.3, 0.0], PAPER_ARM)[0])))   # 0.25 cos + 0.25 cos: exact scaling
 print(repr(float(simulate(paper_scenario()).q[-1, 0])))
 """
 
@@ -27,6 +27,6 @@ def test_the_harness_moves_cos_by_an_ulp_and_reaches_the_compiled_kernel(tmp_pat
     exact = run_probe({**os.environ, "TWOLINK_ULP_HARNESS": "0"})
     shifted = run_probe(one_ulp_environment(str(tmp_path)))
     assert shifted[0] == np.nextafter(exact[0], np.inf)   # cos one ulp up
-    assert shifted[1] != exact[1]                     # the model's formulas see the shifted cos
+    assert shifted[1] != exact[1]                     # the library's formulas see the shifted cos
     assert shifted[2] != exact[2]                     # and so does the compiled closed loop
     assert abs(shifted[2] - exact[2]) < 1e-9          # by round-off, not by a different model
