@@ -32,7 +32,7 @@ from .dynamics import (
 )
 from .kinematics import UnreachableTargetError, forward_kinematics, inverse_kinematics, is_reachable, jacobian
 from .pid import PID, PIDOptions
-from .scenario import PAPER_GAINS, Scenario, paper_scenario
+from .scenario import PAPER_GAINS, Scenario, paper_scenario, paper_tool_scenarios
 from .trajectory import PAPER_PATH, LineDwellCircle, joint_reference
 
 __version__ = "0.1.0"
@@ -44,7 +44,7 @@ __all__ = [
     "state_derivative", "energy",
     "LineDwellCircle", "PAPER_PATH", "joint_reference",
     "PID", "PIDOptions",
-    "Scenario", "paper_scenario", "PAPER_GAINS",
+    "Scenario", "paper_scenario", "PAPER_GAINS", "paper_tool_scenarios",
     "simulate", "SimulationResult", "SimulationError",
     "simulate_batch", "BatchMetrics",
 ]

@@ -8,6 +8,7 @@ the course: the paper's Python script with the reference sampled at ``t_k``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -19,7 +20,7 @@ from .kinematics import ELBOW_BRANCHES
 from .pid import PIDOptions
 from .trajectory import PAPER_PATH, LineDwellCircle
 
-__all__ = ["Scenario", "paper_scenario", "PAPER_GAINS"]
+__all__ = ["Scenario", "paper_scenario", "PAPER_GAINS", "paper_tool_scenarios", "PAPER_REPOSITORY"]
 
 # t_final / dt counts as whole within this relative tolerance (round-off of the division only).
 _WHOLE_TOLERANCE = 1e-9
@@ -151,3 +152,134 @@ def paper_scenario() -> Scenario:
     ((2.0, 0.1), 0.01, 1001)
     """
     return Scenario()
+
+
+# --- the paper's published scripts, one scenario per tool -------------------------------------
+
+#: The paper's published repository, the source of :func:`paper_tool_scenarios`.
+PAPER_REPOSITORY = "nlotfiy/OSS-paper-scripts"
+
+#: Steel, kg/m^3: the density the graphical Modelica model sizes its link cylinders with.
+_STEEL_DENSITY = 7700.0
+
+
+def _cylinder_arm() -> ArmParams:
+    """Table 1's arm with each link the solid steel cylinder of Modelica's ``BodyCylinder``.
+
+    The cylinder's radius ``a`` makes its mass ``m`` (``rho pi a**2 L = m``);
+    its inertia about a transverse axis through the centre is
+    ``m (L**2 + 3 a**2) / 12``, 0.4 % above the slender rod's ``m L**2 / 12``.
+    """
+    inertias = []
+    for length, mass in ((PAPER_ARM.L1, PAPER_ARM.m1), (PAPER_ARM.L2, PAPER_ARM.m2)):
+        radius_squared = mass / (length * math.pi * _STEEL_DENSITY)
+        inertias.append(mass * (length**2 + 3 * radius_squared) / 12)
+    return dataclasses.replace(PAPER_ARM, I1=inertias[0], I2=inertias[1])
+
+
+def paper_tool_scenarios() -> dict[str, Scenario]:
+    """The closed loop as each of the paper's published scripts runs it, one :class:`Scenario` per tool.
+
+    Every number was read from the files of the published repository,
+    ``nlotfiy/OSS-paper-scripts`` (:data:`PAPER_REPOSITORY`); the tools do *not*
+    run the same scenario. All start at rest at ``(pi/2, 0)`` (Gazebo at
+    ``(1.57, 0)``) and follow a line to the circle's first point, a dwell and a
+    circle of radius 0.1 m starting at angle 0, counter-clockwise. A
+    :class:`Scenario` samples the reference at ``t_k`` (the course's
+    convention); it has no field for a reference sampled late, so where a script
+    does that, the scenario below does not represent it.
+
+    * ``"python"``: ``Python_Files/2DOFrobot_python.py``. Table 1's arm (its
+      ``I2`` is computed from ``m1`` and ``L1``, the same number for equal
+      links), centre (0.1, 0.2), period 4 s, line 0-4 s, dwell to 5 s;
+      Kp = (20, 20), Ki = (40, 40), Kd = (2, 0.1) at dt = 0.01 s, torques
+      clipped to +-10 N m, elbow down, grid ``arange(0, 10, dt)`` ending at
+      9.99 s. Not represented: the script samples the reference one step late
+      (row k uses ``t_(k-1)``).
+    * ``"matlab"``: ``Matlab_Files/TwoDOFrobot_Matlab.m``. The same as Python
+      but its grid ``0:dt:10`` ends at 10 s. Not represented: the same
+      one-sample lag of the reference; ``ode45`` at its default tolerances.
+    * ``"octave"``: ``Octave_Files/TwoLink_DrawCircle.m`` (with ``TwoLink.m``
+      and ``PIDController.m``). Table 1's arm, centre (0.2, 0.2), period 4 s,
+      the paper's gains and limit at dt = 0.01 s, elbow down, 0-10 s, the
+      reference at ``t_k``. Not represented: ``ode45`` with RelTol 1e-3.
+    * ``"modelica-equations"``:
+      ``Modelica_Files/TwoLinkRobot-Modelica-Equation/TwoLinkRobotEqnCntrl.mo``
+      (PID in ``PID_C.c``, inverse kinematics in ``InvKin.mo``). Centre
+      (0.3, 0.1), period 3 s, Kp = 20, Ki = 10, Kd = 0.5 on both joints at
+      dt = 0.001 s, limits +-2e11 N m (no effective limit: ``math.inf``), elbow
+      up (``InvKin.mo`` has ``elbow = -1``), StopTime 7.99 s. Not represented:
+      the line divides time by ``4 + 1e-6`` s; the C PID's back-calculation
+      at the limit never acts since the limit is never reached.
+    * ``"modelica-graphical"``:
+      ``Modelica_Files/TwoLinkRobot-Modelica-GraphicalModel/TwoLinkRevoluteCtrl.mo``
+      (PID in ``PID.mo``; it calls the same ``InvKin``, elbow up). Links are
+      steel ``BodyCylinder``\\ s of Table 1's mass, so ``I_i = m (L**2 + 3 a**2) / 12``
+      with the cylinder radius ``a`` (0.4 % above ``m L**2 / 12``); centre
+      (0.2, 0.2), period 4 s, Kp = 30, Ki = 10, Kd = 0.5 at dt = 0.005 s,
+      limits +-10 N m, StopTime 13 s. Not represented: the line's ``4 + 1e-6``.
+    * ``"java"``: ``Java_Files/TwoLinkRobot-Java/TwoLinkRobotLaGrange.java``
+      (arm in ``TwoLinkRobotEquations.java``, whose ``L1*L2`` where ``L1**2``
+      belongs gives the same number for equal links). Centre (0.3, 0.1),
+      period 3 s, the paper's gains at dt = 0.005 s, limits +-1e10 N m (no
+      effective limit: ``math.inf``), elbow down, ``tf = 11`` s.
+      Not represented: the PID itself is only in the compiled ``PID.jar`` (its
+      form is assumed to be the paper's); the dwell keeps the line's last
+      set point; Dormand-Prince 5(4) at 1e-6.
+    * ``"gazebo"``: ``Gazebo_Files/`` (``urdf/planar_robot.xacro``,
+      ``config/planar_robot_control.yaml``, ``launch/planar_robot_control.launch``,
+      ``src/draw_circle.py``). The URDF's arm: each link's ``iyy = 0.0104``
+      kg m^2 at the centre of mass (``m L**2 / 3``, four times Table 1) and
+      Gazebo's default gravity 9.8 m/s^2; start ``(1.57, 0)``; ros_control
+      gains p = 100, i = 15, d = 20 on both joints; effort limit 10 N m;
+      centre (0.2, 0.2), period 4 s, elbow down; the circle starts 4 s after
+      the first command and its trajectory lasts 5.94 s (100 points 0.06 s
+      apart), so ``t_final = 9.94`` s; dt = 0.001 s, Gazebo's default physics
+      step, at which the controller manager updates. Not represented: the
+      effort controllers run ros_control's continuous-time PID inside the
+      physics step, its D on the measured velocity error (not a difference of
+      errors); the first 4 s are a *step* to the circle's first point under
+      ``JointPositionController`` (here a line of one sample), whose I term
+      is clamped to zero (no ``i_clamp`` given); then a
+      ``JointTrajectoryController`` interpolating 100 way-points with the
+      I term clamped to +-5 N m; ODE's own integrator.
+
+    Returns
+    -------
+    dict of str to Scenario
+        Keys ``"python"``, ``"matlab"``, ``"octave"``, ``"modelica-equations"``,
+        ``"modelica-graphical"``, ``"java"``, ``"gazebo"``.
+
+    Examples
+    --------
+    >>> s = paper_tool_scenarios()
+    >>> [(name, s[name].path.centre, s[name].dt) for name in ("octave", "java")]
+    [('octave', (0.2, 0.2), 0.01), ('java', (0.3, 0.1), 0.005)]
+    >>> s["modelica-equations"].torque_limit, s["modelica-equations"].elbow
+    (inf, 'up')
+    """
+    start = (0.0, 0.5)
+    one = {"kp": (20.0, 20.0), "ki": (10.0, 10.0), "kd": (0.5, 0.5)}
+    python = Scenario(t_final=9.99)
+    gazebo_start = (1.57, 0.0)
+    gazebo_hand = (PAPER_ARM.L1 * math.cos(gazebo_start[0]) + PAPER_ARM.L2 * math.cos(sum(gazebo_start)),
+                   PAPER_ARM.L1 * math.sin(gazebo_start[0]) + PAPER_ARM.L2 * math.sin(sum(gazebo_start)))
+    gazebo_dt = 0.001
+    return {
+        "python": python,
+        "matlab": Scenario(t_final=10.0),
+        "octave": Scenario(path=LineDwellCircle(start=start, centre=(0.2, 0.2))),
+        "modelica-equations": Scenario(
+            path=LineDwellCircle(start=start, centre=(0.3, 0.1), period=3.0),
+            dt=0.001, t_final=7.99, torque_limit=math.inf, elbow="up", **one),
+        "modelica-graphical": Scenario(
+            arm=_cylinder_arm(), path=LineDwellCircle(start=start, centre=(0.2, 0.2)),
+            kp=(30.0, 30.0), ki=(10.0, 10.0), kd=(0.5, 0.5), dt=0.005, t_final=13.0, elbow="up"),
+        "java": Scenario(path=LineDwellCircle(start=start, centre=(0.3, 0.1), period=3.0),
+                         dt=0.005, t_final=11.0, torque_limit=math.inf),
+        "gazebo": Scenario(
+            arm=dataclasses.replace(PAPER_ARM, I1=0.0104, I2=0.0104, g=9.8),
+            path=LineDwellCircle(start=gazebo_hand, centre=(0.2, 0.2), line_end=gazebo_dt, circle_start=4.0),
+            kp=(100.0, 100.0), ki=(15.0, 15.0), kd=(20.0, 20.0), dt=gazebo_dt, t_final=9.94,
+            initial_state=(*gazebo_start, 0.0, 0.0)),
+    }
