@@ -181,8 +181,16 @@ def canvas_picture(page, canvas_selector: str) -> str:
 
 def press_and_time_redraw(page, handle_selector: str, canvas_selector: str, key: str,
                           timeout_ms: float = 30_000) -> float:
-    """Press ``key`` on a slider handle; return the ms until its figure's canvas is next painted."""
-    page.focus(handle_selector)
+    """Press ``key`` on a slider handle; return the ms until its figure's canvas is next painted.
+
+    The handle is focused until it keeps the focus: just after running its cells, JupyterLab moves
+    the focus to the active cell a moment later, and a key pressed then would go to the notebook.
+    """
+    for _ in range(20):
+        page.focus(handle_selector)
+        page.wait_for_timeout(100)
+        if page.evaluate("s => document.activeElement === document.querySelector(s)", handle_selector):
+            break
     since = page.evaluate("performance.now()")
     page.keyboard.press(key)
     page.wait_for_function(f"args => ({FIRST_REDRAW_AFTER})(args) !== null", arg=[canvas_selector, since],

@@ -1,12 +1,17 @@
 """The dashboard in a real browser: JupyterLab and Voila on loopback, Debian's chromium through playwright.
 
-Opens a temporary copy of notebooks/05_pid_tuning.ipynb (the committed file is
-never opened, so it cannot be saved over), runs all its cells, moves a slider
-with the keyboard and checks that the figure and the metrics line change; then
-the same in the Voila app. It also times key press to repainted canvas, for the
-dashboard and for a trivial ipympl slider with the same figure layout in the
-same browser session, and prints both: the goal is within 1.3x of the trivial
-one; the test only fails beyond 3x, so a busy machine does not make it flaky.
+Opens a temporary copy of the app notebook, notebooks/dashboard.ipynb (the
+committed file is never opened, so it cannot be saved over), in JupyterLab:
+runs all its cells, moves a slider with the keyboard and checks that the
+figure and the metrics line change, and times key press to repainted canvas
+against a trivial ipympl slider with the same figure layout in the same
+browser session (the goal is within 1.3x of the trivial one; the test only
+fails beyond 3x, so a busy machine does not make it flaky). Then serves the
+app with Voila as `make dashboard` does and, at the projector sizes 1024 x 768
+and 1280 x 720, measures with bounding boxes that the figure and every
+read-out lie inside the window and that no read-out's text is clipped; times
+the first paint (against a trivial widget notebook's, which is mostly the
+kernel's start); plays the arm; opens the heat map and times its update.
 Every request to a host other than 127.0.0.1 is blocked.
 """
 
@@ -15,6 +20,7 @@ import shutil
 import statistics
 from pathlib import Path
 
+import nbformat
 import pytest
 from browser_support import (
     CHROMIUM,
@@ -28,6 +34,7 @@ from browser_support import (
     start_lab,
     start_voila,
 )
+from nbformat.v4 import new_code_cell, new_notebook
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -36,15 +43,25 @@ if not CHROMIUM.exists():
                 ".ci/run installs it in CI); the browser tests need it", allow_module_level=True)
 sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
 
-NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "05_pid_tuning.ipynb"
+NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "dashboard.ipynb"
 DASHBOARD_CANVAS = ".twolink-figure .jupyter-matplotlib-canvas-div > canvas:first-of-type"
+HEAT_MAP_CANVAS = ".twolink-heat-map .jupyter-matplotlib-canvas-div > canvas:first-of-type"
 DASHBOARD_HANDLE = ".twolink-kp1 .noUi-handle"
 BASELINE_CANVAS = ".baseline-figure .jupyter-matplotlib-canvas-div > canvas:first-of-type"
 BASELINE_HANDLE = ".baseline-slider .noUi-handle"
+PROJECTORS = [(1024, 768), (1280, 720)]
 SAMPLES = 7            # key presses timed per slider
 GOAL_RATIO = 1.3       # reported
 FAIL_RATIO = 3.0       # asserted
 TIMEOUT_MS = 90_000    # for a whole notebook to run on a loaded machine
+
+
+def trivial_widget_notebook(path: Path) -> None:
+    """One small widget and nothing else: its first paint in Voila is the kernel's start and the page's."""
+    source = 'import ipywidgets\nlabel = ipywidgets.Label("ready")\nlabel.add_class("trivial-ready")\nlabel'
+    notebook = new_notebook(cells=[new_code_cell(source)], metadata={
+        "kernelspec": {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"}})
+    nbformat.write(notebook, path)
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +69,7 @@ def folder(tmp_path_factory):
     folder = tmp_path_factory.mktemp("browser")
     shutil.copy(NOTEBOOK, folder / NOTEBOOK.name)
     baseline_notebook(folder / "baseline.ipynb")
+    trivial_widget_notebook(folder / "trivial.ipynb")
     return folder
 
 
@@ -68,8 +86,8 @@ def blocked():
     return []
 
 
-def new_page(browser, blocked):
-    page = browser.new_page(viewport={"width": 1500, "height": 1000})
+def new_page(browser, blocked, width=1500, height=1000):
+    page = browser.new_page(viewport={"width": width, "height": height})
     page.add_init_script(REDRAW_PROBE)
     block_other_hosts(page, blocked)
     return page
@@ -113,9 +131,15 @@ def wait_for_new_metrics(page, old):
     return metrics(page)
 
 
+def first_paint_ms(page, selector):
+    """Wait for the first paint of the canvas under ``selector``; ms since the navigation started."""
+    page.wait_for_function(f"() => window.__redraws.some(d => d.canvas.closest('{selector}'))", timeout=TIMEOUT_MS)
+    return page.evaluate(f"() => window.__redraws.find(d => d.canvas.closest('{selector}')).time")
+
+
 def test_lab_dashboard_reacts_to_the_keyboard_as_fast_as_a_trivial_slider(browser, blocked, lab, capsys):
     # The last cell's output: with the saved outputs cleared first, it means the whole notebook has run.
-    dashboard = open_and_run(browser, blocked, lab, NOTEBOOK.name, "body", "well damped: circle RMS")
+    dashboard = open_and_run(browser, blocked, lab, NOTEBOOK.name, "body", "Kd2 slider: 0 to 0.4")
     dashboard.locator(".twolink-metrics").scroll_into_view_if_needed()
     before_text = metrics(dashboard)
     assert before_text.startswith("circle error RMS 2.76 mm, max 4.70 mm")
@@ -143,24 +167,95 @@ def test_lab_dashboard_reacts_to_the_keyboard_as_fast_as_a_trivial_slider(browse
     baseline.close()
 
 
-def test_voila_app_reacts_to_the_keyboard(browser, blocked, folder, capsys):
-    server = start_voila(folder, NOTEBOOK.name)
+def inside(box, width, height, slack=0.5):
+    return (box is not None and box["x"] >= -slack and box["y"] >= -slack
+            and box["x"] + box["width"] <= width + slack and box["y"] + box["height"] <= height + slack)
+
+
+def check_fits(page, width, height):
+    """The figure, the metrics line and every read-out inside the window; no read-out clipped."""
+    page.set_viewport_size({"width": width, "height": height})
+    page.evaluate("() => window.scrollTo(0, 0)")
+    page.wait_for_timeout(300)   # the page's layout follows the new size
+    canvas = page.locator(DASHBOARD_CANVAS).bounding_box()
+    assert inside(canvas, width, height), f"figure {canvas} outside {width} x {height}"
+    assert inside(page.locator(".twolink-metrics").bounding_box(), width, height)
+    readouts = page.locator(".twolink-app .widget-readout:visible").all()
+    assert len(readouts) == 9   # six gains, the sample time, the limit, the arm time
+    for readout in readouts:
+        text = readout.inner_text()
+        assert inside(readout.bounding_box(), width, height), f"read-out {text!r} outside {width} x {height}"
+        clipped = readout.evaluate("e => e.scrollWidth > e.clientWidth")
+        assert not clipped, f"read-out {text!r} is clipped at {width} x {height}"
+    # Each stability bar spans its slider's track (within the handle's half width).
+    for name in ("kp1", "ki2", "kd2"):
+        bar = page.locator(f".twolink-band-{name} .twolink-band-bar").bounding_box()
+        track = page.locator(f".twolink-{name} .noUi-target").bounding_box()
+        assert abs(bar["x"] - track["x"]) <= 8 and abs(bar["x"] + bar["width"] - track["x"] - track["width"]) <= 8
+    return canvas
+
+
+def test_voila_app_fits_projectors_paints_fast_plays_and_maps(browser, blocked, folder, capsys):
+    trivial_server = start_voila(folder, "trivial.ipynb")
+    try:
+        trivial_server.wait_until_listening()
+        page = new_page(browser, blocked, *PROJECTORS[0])
+        page.goto(f"http://127.0.0.1:{trivial_server.port}/", timeout=TIMEOUT_MS)
+        page.wait_for_selector(".trivial-ready", timeout=TIMEOUT_MS)
+        trivial_ms = page.evaluate("performance.now()")
+        page.close()
+    finally:
+        trivial_server.stop()
+
+    server = start_voila(folder, NOTEBOOK.name)   # as `make dashboard` serves it
     try:
         server.wait_until_listening()
-        page = new_page(browser, blocked)
+        page = new_page(browser, blocked, *PROJECTORS[0])
         page.goto(f"http://127.0.0.1:{server.port}/", timeout=TIMEOUT_MS)
+        paint_ms = first_paint_ms(page, ".twolink-figure")
         page.wait_for_function(
             "() => { const e = document.querySelector('.twolink-metrics'); return e && e.innerText.includes('RMS'); }",
             timeout=TIMEOUT_MS)
         assert "TuningDashboard()" not in page.inner_text("body"), "Voila should show no code"
-        page.locator(".twolink-metrics").scroll_into_view_if_needed()
+        report(capsys, f"Voila first paint of the app {paint_ms / 1e3:.1f} s after navigation; a trivial widget "
+                       f"notebook {trivial_ms / 1e3:.1f} s (kernel start and page): the app's own share about "
+                       f"{(paint_ms - trivial_ms) / 1e3:.1f} s")
+        for width, height in PROJECTORS:
+            canvas = check_fits(page, width, height)
+            report(capsys, f"{width} x {height}: figure at x {canvas['x']:.0f}-{canvas['x'] + canvas['width']:.0f}, "
+                           f"y {canvas['y']:.0f}-{canvas['y'] + canvas['height']:.0f}; 9 read-outs inside, none clipped")
+
+        # A key press changes the run: new metrics, new picture.
         before_text = metrics(page)
         before_picture = canvas_picture(page, DASHBOARD_CANVAS)
         latency = press_and_time_redraw(page, DASHBOARD_HANDLE, DASHBOARD_CANVAS, "ArrowRight")
         after_text = wait_for_new_metrics(page, before_text)
         assert after_text.startswith("circle error RMS") and after_text != before_text
         assert canvas_picture(page, DASHBOARD_CANVAS) != before_picture
-        report(capsys, f"Voila slider -> redraw {latency:.0f} ms; requests blocked (not loopback) so far: "
+
+        # Play: the arm-time read-out runs and the figure is repainted frame after frame.
+        arm_time = page.locator(".twolink-arm-time .widget-readout")
+        start_time = arm_time.inner_text()
+        since = page.evaluate("performance.now()")
+        page.locator(".twolink-play button").first.click()
+        page.wait_for_timeout(1500)
+        page.locator(".twolink-play button").nth(1).click()   # pause
+        frames = page.evaluate("since => window.__redraws.filter(d => d.time > since && "
+                               "d.canvas.closest('.twolink-figure')).length", since)
+        assert arm_time.inner_text() != start_time and frames >= 3, (start_time, frames)
+
+        # The heat map: opened, then a gain outside its plane recomputes it.
+        page.get_by_text("Live heat map: circle RMS").click()
+        first_paint_ms(page, ".twolink-heat-map")
+        page.locator(HEAT_MAP_CANVAS).scroll_into_view_if_needed()
+        page.wait_for_timeout(500)
+        heat_before = canvas_picture(page, HEAT_MAP_CANVAS)
+        heat_ms = press_and_time_redraw(page, ".twolink-ki1 .noUi-handle", HEAT_MAP_CANVAS, "ArrowRight",
+                                        timeout_ms=60_000)
+        page.wait_for_timeout(300)
+        assert canvas_picture(page, HEAT_MAP_CANVAS) != heat_before
+        report(capsys, f"Voila slider -> redraw {latency:.0f} ms; {frames} frames in 1.5 s of play; heat map "
+                       f"key press -> repainted map {heat_ms:.0f} ms; requests blocked (not loopback) so far: "
                        f"{len(blocked)} {sorted({url.split('/')[2] for url in blocked})}")
         page.close()
     finally:

@@ -963,6 +963,7 @@ class TuningDashboard:
         # self.panels, its values added to DEFAULT_VALUES and read by scenario_from_values.
         self.panels.add_class("twolink-panels")
 
+        self._ROUNDED = {name: _decimals(sliders[name].step) for name in (*GAIN_NAMES, "torque_limit", "arm_time")}
         self._set_controls(self.state.values)
         for control in (*sliders.values(), self.limit_switch):
             control.observe(self._on_change, names="value")
@@ -1025,8 +1026,8 @@ class TuningDashboard:
         values = {name: control.value for name, control in self.controls.items()}
         # A slider's view sends back its value snapped to its steps (0.1 comes back as 0.10000000000000002):
         # rounded to the steps' decimals, the paper's values stay the paper's and the presets match.
-        for name in (*GAIN_NAMES, "torque_limit", "arm_time"):
-            values[name] = round(values[name], _decimals(self.controls[name].step))
+        for name, decimals in self._ROUNDED.items():
+            values[name] = round(values[name], decimals)
         if not self.limit_switch.value:
             values["torque_limit"] = math.inf
         return values
@@ -1037,6 +1038,10 @@ class TuningDashboard:
         try:
             for name, control in self.controls.items():
                 if name == "torque_limit" and math.isinf(values[name]):
+                    continue
+                if name in self._ROUNDED and round(control.value, self._ROUNDED[name]) == values[name]:
+                    # Already there up to the view's snapping: writing it would send the view a value
+                    # that it snaps and sends back, again and again, racing the user's key presses.
                     continue
                 control.value = values[name]
             self.limit_switch.value = math.isfinite(values["torque_limit"])
