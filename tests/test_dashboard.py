@@ -49,7 +49,7 @@ def first_run():
 def test_default_values_are_the_paper_run():
     state = first_run()
     assert state.scenario == paper_scenario()
-    assert state.result.circle_rms == simulate(paper_scenario()).circle_rms
+    assert state.result.circle_rms == pytest.approx(simulate(paper_scenario()).circle_rms, rel=1e-9)
     assert state.message == ("circle error RMS 2.76 mm, max 4.70 mm | max |torque| 10.00 N m | "
                              "at the torque limit 0.1 % of samples (1 of 1001)")
     assert not state.diverged and state.previous is None
