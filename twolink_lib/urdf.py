@@ -57,6 +57,50 @@ joint would need stops). URDF requires a velocity limit next to the effort
 limit; the file states 1e4 rad/s, the speed beyond which
 :func:`twolink_lib.simulate` declares a run diverged (``dynamics.MAX_SPEED``), so it never binds. URDF
 has no gravity: set it in the engine (``g = arm.g`` along world -Z).
+
+For ROS and Gazebo: transmissions, the plugin and the controllers
+------------------------------------------------------------------
+The root is a massless link ``world`` with a fixed joint to ``base``: Gazebo
+fixes a model to the ground only through a link of that name (without it the
+arm's base would fall), and MuJoCo and PyBullet read it as the ground too.
+The file then carries what ``ros_control`` needs, tags that MuJoCo, PyBullet
+and ``check_urdf`` read past:
+
+* one ``<transmission>`` per joint (``transmission_interface/SimpleTransmission``,
+  reduction 1, ``hardware_interface/EffortJointInterface``): the controllers
+  command a torque on each joint;
+* a ``<gazebo>`` tag loading ``libgazebo_ros_control.so`` under the robot's
+  namespace, which starts the controller manager inside Gazebo's physics
+  loop; with ``control_period`` the controllers update every
+  ``control_period`` seconds and the command is held in between, the
+  course's zero-order hold, instead of at every physics step.
+
+:func:`controller_yaml` writes the matching controller configuration: a
+``joint_state_controller``, one ``effort_controllers/JointPositionController``
+per joint and an ``effort_controllers/JointTrajectoryController``, all with
+the course's gains.
+
+From the course's discrete PID to ros_control's PID
+---------------------------------------------------
+The course's PID (the paper's) at sample ``k``, ``E_k = E_{k-1} + e_k dt``,
+``D_k = (e_k - e_{k-1}) / dt``, ``u_k = Kp e_k + Ki E_k + Kd D_k``, is the
+forward-Euler sampling of the continuous PID ``p e + i int(e) dt + d de/dt``
+that ros_control's ``control_toolbox::Pid`` writes. The gains therefore map one
+to one, ``p = Kp``, ``i = Ki``, ``d = Kd``, with no factor of ``dt``. What differs:
+
+* ``dt`` is ros_control's update period (Gazebo's physics step, 1 ms by
+  default, unless ``control_period`` is set), not necessarily the course's;
+* the D term: ``JointPositionController`` multiplies ``d`` by the *velocity*
+  error ``0 - dq`` (the measured joint rate, a derivative on the measurement:
+  no kick when the set point jumps) and ``JointTrajectoryController`` by
+  ``dq_desired - dq``; the course differentiates the sampled error;
+* the I term is clamped to ``[i_clamp_min, i_clamp_max]``, and in ROS 1's
+  ``control_toolbox`` the clamp defaults to zero, which silently turns the
+  PID into a PD (the paper's position controllers set none). The file sets
+  ``i_clamp = +-torque_limit``, which changes nothing while ``|Ki E|`` stays
+  under the limit (it does in the paper's run: at most about 2 N m);
+* the output limit is not in the PID: Gazebo's ros_control plugin saturates
+  each command at the joint's URDF effort limit, as the course clips ``u``.
 """
 
 from __future__ import annotations
@@ -65,21 +109,25 @@ import math
 import re
 import xml.etree.ElementTree as ElementTree
 
-from ._validation import is_real
+from ._validation import is_real, joint_gains
 from .arm import MAX_SPEED, ArmParams
 
 # Characters an XML 1.0 document cannot hold at all, escaped or not (control characters but
 # tab, newline and carriage return; lone surrogates; U+FFFE and U+FFFF).
 _NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
 
-__all__ = ["to_urdf", "ROD_RADIUS_FRACTION"]
+__all__ = ["to_urdf", "controller_yaml", "ROD_RADIUS_FRACTION", "JOINT_NAMES"]
+
+#: The joints of the file, in the order of ``theta1, theta2``.
+JOINT_NAMES = ("joint1", "joint2")
 
 #: The nominal rod radius as a fraction of the link length, used for the
 #: inertia about the rod's own axis and for the visual cylinder.
 ROD_RADIUS_FRACTION = 1 / 50
 
 
-def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -> str:
+def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink",
+            control_period: float | None = None) -> str:
     """The arm as a URDF document, gravity to be set along world -Z.
 
     Parameters
@@ -91,16 +139,21 @@ def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -
     torque_limit : float
         The joints' effort limit in N m, finite and > 0 (URDF needs a number).
     name : str
-        The robot's name, non-empty.
+        The robot's name, non-empty; also the ROS namespace of the Gazebo plugin, ``/name``.
+    control_period : float, optional
+        The controllers' update period in s for the Gazebo plugin, > 0; ``None``
+        (the default) leaves it to Gazebo: every physics step.
 
     Returns
     -------
     str
-        The URDF XML. Links ``base``, ``link1``, ``link2``; joints
+        The URDF XML. Links ``world`` (the ground), ``base``, ``link1``,
+        ``link2``; a fixed joint ``world_to_base``; joints
         ``joint1`` (base to link1) and ``joint2`` (link1 to link2), both
         ``continuous`` about local z, which is world -Y: the joint angles are
         the course's ``theta1`` and ``theta2`` with the arm in the world X-Z
-        plane (course ``x = X``, ``y = Z``).
+        plane (course ``x = X``, ``y = Z``); a ``<transmission>`` per joint and
+        the ``gazebo_ros_control`` plugin.
 
     Raises
     ------
@@ -119,6 +172,8 @@ def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -
     <robot name="twolink">
     >>> [line.strip() for line in text.splitlines() if "damping" in line]
     ['<dynamics damping="0.1" friction="0.0" />', '<dynamics damping="0.1" friction="0.0" />']
+    >>> [line.strip() for line in text.splitlines() if "Interface" in line][:2]
+    ['<hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>', '<hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>']
     >>> to_urdf(PAPER_ARM, torque_limit=math.inf)
     Traceback (most recent call last):
     ...
@@ -137,14 +192,25 @@ def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -
         raise ValueError(f"name = {name!r} is not allowed: it holds {bad.group()!r}, a character that an XML "
                          "file cannot hold; use letters, digits, '_' or '-'.")
 
+    period = None
+    if control_period is not None:
+        period = float(control_period) if is_real(control_period) else math.nan
+        if not (math.isfinite(period) and period > 0):
+            raise ValueError(f"control_period = {control_period!r} is not allowed: it must be a finite number "
+                             "> 0 in s, or None for Gazebo's physics step.")
+
     robot = ElementTree.Element("robot", name=name)
+    ElementTree.SubElement(robot, "link", name="world")
+    ground = ElementTree.SubElement(robot, "joint", name="world_to_base", type="fixed")
+    ElementTree.SubElement(ground, "parent", link="world")
+    ElementTree.SubElement(ground, "child", link="base")
     ElementTree.SubElement(robot, "link", name="base")
     links = (("link1", arm.L1, arm.r1, arm.m1, arm.I1, arm.b1),
              ("link2", arm.L2, arm.r2, arm.m2, arm.I2, arm.b2))
     parent, joint_origin = "base", {"xyz": "0 0 0", "rpy": f"{_number(math.pi / 2)} 0 0"}
     for index, (link_name, length, com, mass, inertia, damping) in enumerate(links, start=1):
         _add_rod(robot, link_name, length, com, mass, inertia)
-        joint = ElementTree.SubElement(robot, "joint", name=f"joint{index}", type="continuous")
+        joint = ElementTree.SubElement(robot, "joint", name=JOINT_NAMES[index - 1], type="continuous")
         ElementTree.SubElement(joint, "parent", link=parent)
         ElementTree.SubElement(joint, "child", link=link_name)
         ElementTree.SubElement(joint, "origin", **joint_origin)
@@ -153,6 +219,7 @@ def to_urdf(arm: ArmParams, torque_limit: float = 10.0, name: str = "twolink") -
         ElementTree.SubElement(joint, "dynamics", damping=_number(damping), friction="0.0")
         # The next joint sits at the end of this link, in the same plane.
         parent, joint_origin = link_name, {"xyz": f"{_number(length)} 0 0", "rpy": "0 0 0"}
+    _add_ros_control(robot, name, period)
     ElementTree.indent(robot)
     return ElementTree.tostring(robot, encoding="unicode") + "\n"
 
@@ -172,6 +239,92 @@ def _add_rod(robot, link_name: str, length: float, com: float, mass: float, iner
     ElementTree.SubElement(visual, "origin", xyz=f"{_number(length / 2)} 0 0", rpy=f"0 {_number(math.pi / 2)} 0")
     geometry = ElementTree.SubElement(visual, "geometry")
     ElementTree.SubElement(geometry, "cylinder", radius=_number(radius), length=_number(length))
+
+
+def _add_ros_control(robot, name: str, period: float | None) -> None:
+    """The transmissions (effort on each joint) and the Gazebo plugin that runs the controllers."""
+    interface = "hardware_interface/EffortJointInterface"
+    for index, joint_name in enumerate(JOINT_NAMES, start=1):
+        transmission = ElementTree.SubElement(robot, "transmission", name=f"transmission{index}")
+        ElementTree.SubElement(transmission, "type").text = "transmission_interface/SimpleTransmission"
+        joint = ElementTree.SubElement(transmission, "joint", name=joint_name)
+        ElementTree.SubElement(joint, "hardwareInterface").text = interface
+        actuator = ElementTree.SubElement(transmission, "actuator", name=f"motor{index}")
+        ElementTree.SubElement(actuator, "hardwareInterface").text = interface
+        ElementTree.SubElement(actuator, "mechanicalReduction").text = "1"
+    gazebo = ElementTree.SubElement(robot, "gazebo")
+    plugin = ElementTree.SubElement(gazebo, "plugin", name="gazebo_ros_control", filename="libgazebo_ros_control.so")
+    ElementTree.SubElement(plugin, "robotNamespace").text = f"/{name}"
+    ElementTree.SubElement(plugin, "robotSimType").text = "gazebo_ros_control/DefaultRobotHWSim"
+    if period is not None:
+        ElementTree.SubElement(plugin, "controlPeriod").text = _number(period)
+
+
+def controller_yaml(kp, ki, kd, torque_limit: float = 10.0, name: str = "twolink",
+                    state_publish_rate: float = 100.0) -> str:
+    """The ros_control controller configuration for :func:`to_urdf`'s arm, with the course's gains.
+
+    ``p = Kp``, ``i = Ki``, ``d = Kd`` (the module docstring explains why the
+    discrete gains map one to one and what differs), ``i_clamp = +-torque_limit``.
+
+    Parameters
+    ----------
+    kp, ki, kd : (float, float)
+        The course's per-joint gains, for example a :class:`~twolink_lib.Scenario`'s.
+    torque_limit : float
+        The I-term clamp in N m, finite and > 0 (the effort limit itself is in the URDF).
+    name : str
+        The robot's namespace, as in :func:`to_urdf`.
+    state_publish_rate : float
+        Rate in Hz of ``joint_state_controller`` and the trajectory controller's state.
+
+    Returns
+    -------
+    str
+        YAML text for ``rosparam load``: under ``name``, ``joint_state_controller``,
+        ``joint1_position_controller``, ``joint2_position_controller`` and
+        ``joint_trajectory_controller``.
+
+    Examples
+    --------
+    >>> text = controller_yaml((20, 20), (40, 40), (2, 0.1))
+    >>> print(text.splitlines()[5:12])
+    ['  joint1_position_controller:', '    type: effort_controllers/JointPositionController', '    joint: joint1', '    pid: {p: 20.0, i: 40.0, d: 2.0, i_clamp_min: -10.0, i_clamp_max: 10.0}', '  joint2_position_controller:', '    type: effort_controllers/JointPositionController', '    joint: joint2']
+    """
+    gains = [joint_gains(label, value, joints=2) for label, value in (("kp", kp), ("ki", ki), ("kd", kd))]
+    limit = float(torque_limit) if is_real(torque_limit) else math.nan
+    if not (math.isfinite(limit) and limit > 0):
+        raise ValueError(f"torque_limit = {torque_limit!r} is not allowed: the I-term clamp must be a finite "
+                         "number > 0 in N m.")
+    rate = float(state_publish_rate) if is_real(state_publish_rate) else math.nan
+    if not (math.isfinite(rate) and rate > 0):
+        raise ValueError(f"state_publish_rate = {state_publish_rate!r} is not allowed: it must be a finite "
+                         "number > 0 in Hz.")
+    if not (isinstance(name, str) and re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name)):
+        raise ValueError(f"name = {name!r} is not allowed: a ROS namespace is a letter then letters, "
+                         "digits or '_'.")
+
+    def pid(j: int) -> str:
+        p, i, d = (_number(g[j]) for g in gains)
+        return f"{{p: {p}, i: {i}, d: {d}, i_clamp_min: {_number(-limit)}, i_clamp_max: {_number(limit)}}}"
+
+    lines = [f"{name}:",
+             "  # the course's gains: p = Kp, i = Ki, d = Kd (see twolink_lib.urdf)",
+             "  joint_state_controller:",
+             "    type: joint_state_controller/JointStateController",
+             f"    publish_rate: {_number(rate)}"]
+    for j, joint_name in enumerate(JOINT_NAMES):
+        lines += [f"  {joint_name}_position_controller:",
+                  "    type: effort_controllers/JointPositionController",
+                  f"    joint: {joint_name}",
+                  f"    pid: {pid(j)}"]
+    lines += ["  joint_trajectory_controller:",
+              "    type: effort_controllers/JointTrajectoryController",
+              f"    joints: [{', '.join(JOINT_NAMES)}]",
+              f"    state_publish_rate: {_number(rate)}",
+              "    gains:"]
+    lines += [f"      {joint_name}: {pid(j)}" for j, joint_name in enumerate(JOINT_NAMES)]
+    return "\n".join(lines) + "\n"
 
 
 def _number(value: float) -> str:
