@@ -2,8 +2,11 @@
 
 This module owns the reference trajectory: a straight line from the start
 point to the circle's first point, a dwell there, then laps of a circle
-(:class:`LineDwellCircle`), and its conversion into continuous joint angles by
-inverse kinematics (:func:`joint_reference`).
+(:class:`LineDwellCircle`), with the paper's constant-speed schedule or a
+smooth one, the hand's reference velocity and acceleration, and its
+conversion into continuous joint angles by inverse kinematics
+(:func:`joint_reference`) with their rates from the Jacobian
+(:func:`joint_reference_rates`).
 """
 
 from __future__ import annotations
@@ -15,9 +18,23 @@ import numpy as np
 
 from ._validation import instance, real_array, real_number, real_vector
 from .arm import ArmParams, check_arm
-from .kinematics import UnreachableTargetError, inverse_kinematics, is_reachable
+from .kinematics import UnreachableTargetError, inverse_kinematics, is_reachable, jacobian
 
-__all__ = ["LineDwellCircle", "PAPER_PATH", "joint_reference", "reference_samples"]
+__all__ = ["LineDwellCircle", "PAPER_PATH", "PROFILES", "joint_reference", "reference_samples",
+           "joint_reference_rates"]
+
+#: How the hand moves along the path: ``"constant"`` (the paper's: constant speed on the
+#: line and on the circle, so the speed jumps at t = 0, at the line's end and where the
+#: circle starts) or ``"smooth"`` (position, velocity and acceleration continuous everywhere).
+PROFILES = ("constant", "smooth")
+
+
+def _quintic(u):
+    """``s(u) = 10 u^3 - 15 u^4 + 6 u^5`` and its first two derivatives, for u in [0, 1].
+
+    Rises from 0 to 1 with zero slope and zero curvature at both ends.
+    """
+    return (u**3 * (10 - 15 * u + 6 * u**2), 30 * u**2 * (1 - u) ** 2, 60 * u * (1 - u) * (1 - 2 * u))
 
 
 @dataclass(frozen=True)
@@ -30,6 +47,15 @@ class LineDwellCircle:
     * ``t > circle_start``: the circle, ``centre + radius * (cos phi, sin phi)``
       with ``phi = a0 + 2 pi (t - circle_start) / period``, counter-clockwise
       unless ``clockwise=True``.
+
+    With ``profile="smooth"`` the same points are visited with position,
+    velocity and acceleration continuous everywhere: progress along the line
+    follows the quintic ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` of
+    ``tau = t / line_end`` (at rest at both ends), and the circle's angular
+    speed rises from 0 to ``2 pi / period`` over ``circle_ramp`` seconds as
+    ``omega s(tau)`` with ``tau = (t - circle_start) / circle_ramp``, then
+    stays there: the same lap time, the hand ``omega circle_ramp / 2`` rad
+    behind the constant profile's phase.
 
     Parameters
     ----------
@@ -47,6 +73,10 @@ class LineDwellCircle:
         ``a0``, the angle of the circle's first point about the centre, in rad.
     clockwise : bool
         Direction of travel on the circle.
+    profile : {"constant", "smooth"}
+        The schedule along the path (see above); ``"constant"`` is the paper's.
+    circle_ramp : float
+        With ``"smooth"``: seconds over which the circle's speed builds up, > 0.
 
     Examples
     --------
@@ -64,6 +94,8 @@ class LineDwellCircle:
     period: float = 4.0
     start_angle: float = 0.0
     clockwise: bool = False
+    profile: str = "constant"
+    circle_ramp: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("start", "centre"):
@@ -84,6 +116,14 @@ class LineDwellCircle:
         object.__setattr__(self, "start_angle", real_number("LineDwellCircle.start_angle", self.start_angle))
         if not isinstance(self.clockwise, (bool, np.bool_)):
             raise ValueError(f"LineDwellCircle.clockwise = {self.clockwise!r} is not allowed: use True or False.")
+        if self.profile not in PROFILES:
+            raise ValueError(f"LineDwellCircle.profile = {self.profile!r} is not allowed: use 'constant' (the "
+                             "paper's) or 'smooth'.")
+        ramp = real_number("LineDwellCircle.circle_ramp", self.circle_ramp, allowed="a finite number > 0 (seconds)")
+        if not ramp > 0:
+            raise ValueError(f"LineDwellCircle.circle_ramp = {self.circle_ramp!r} is not allowed: it must be a "
+                             "finite number > 0 (seconds).")
+        object.__setattr__(self, "circle_ramp", ramp)
 
     @property
     def circle_entry(self) -> tuple[float, float]:
@@ -104,14 +144,73 @@ class LineDwellCircle:
         x, y : float or ndarray, shape (n,)
             In m.
         """
+        return self._motion(t, order=0)
+
+    def velocity(self, t):
+        """Reference end-effector velocity at time(s) ``t``: ``(vx, vy)`` in m/s.
+
+        With the paper's constant profile it jumps at ``t = 0`` (where it is
+        already the line's speed), at ``line_end`` and at ``circle_start``
+        (where it is the dwell's zero).
+
+        >>> vx, vy = PAPER_PATH.velocity([0.0, 4.5, 6.0])
+        >>> print(np.round(vx, 4) + 0.0, np.round(vy, 4) + 0.0)
+        [ 0.05    0.     -0.1571] [-0.075  0.     0.   ]
+        """
+        return self._motion(t, order=1)
+
+    def acceleration(self, t):
+        """Reference end-effector acceleration at time(s) ``t``: ``(ax, ay)`` in m/s^2.
+
+        The constant profile's velocity steps are impulses this cannot show;
+        between them its acceleration is 0 on the line and centripetal on the circle.
+
+        >>> from dataclasses import replace
+        >>> ax, ay = replace(PAPER_PATH, profile="smooth").acceleration([0.0, 2.0, 4.0])
+        >>> print(np.round(ax, 4) + 0.0, np.round(ay, 4) + 0.0)
+        [0. 0. 0.] [0. 0. 0.]
+        """
+        return self._motion(t, order=2)
+
+    def _progress(self, t):
+        """Line fraction and circle phase at ``t``, each with its first two time derivatives."""
+        direction = -1.0 if self.clockwise else 1.0
+        omega = direction * 2 * np.pi / self.period
+        into_circle = t - self.circle_start
+        if self.profile == "constant":
+            inside = (t >= 0) & (t < self.line_end)
+            line = (np.clip(t / self.line_end, 0.0, 1.0), np.where(inside, 1.0 / self.line_end, 0.0), 0.0 * t)
+            # Written as in the paper's script, so the constant profile gives its numbers to the last bit.
+            phase = self.start_angle + direction * 2 * np.pi * into_circle / self.period
+            return line, (phase, omega + 0.0 * t, 0.0 * t)
+        s, ds, dds = _quintic(np.clip(t / self.line_end, 0.0, 1.0))
+        line = (s, ds / self.line_end, dds / self.line_end**2)
+        ramp = self.circle_ramp
+        u = np.clip(into_circle / ramp, 0.0, 1.0)
+        speed, dspeed, _ = _quintic(u)
+        # The integral of s over [0, u], so that the phase's rate is omega s(u).
+        covered = np.where(into_circle < ramp, ramp * u**4 * (2.5 - 3 * u + u**2), into_circle - ramp / 2)
+        return line, (self.start_angle + omega * covered, omega * speed, omega * dspeed / ramp)
+
+    def _motion(self, t, order: int):
+        """Position (order 0), velocity (1) or acceleration (2) of the reference at ``t``."""
         t = real_array("t", t, allowed="finite times in seconds")
         (x0, y0), (x1, y1) = self.start, self.circle_entry
-        fraction = np.clip(t / self.line_end, 0.0, 1.0)
-        direction = -1.0 if self.clockwise else 1.0
-        phase = self.start_angle + direction * 2 * np.pi * (t - self.circle_start) / self.period
+        (fraction, rate, curvature), (phase, angular_rate, angular_acceleration) = self._progress(t)
+        c, s = np.cos(phase), np.sin(phase)
+        r = self.radius
+        if order == 0:
+            line = (x0 + (x1 - x0) * fraction, y0 + (y1 - y0) * fraction)
+            circle = (self.centre[0] + r * c, self.centre[1] + r * s)
+        elif order == 1:
+            line = ((x1 - x0) * rate, (y1 - y0) * rate)
+            circle = (-r * angular_rate * s, r * angular_rate * c)
+        else:
+            line = ((x1 - x0) * curvature, (y1 - y0) * curvature)
+            circle = (-r * angular_acceleration * s - r * angular_rate**2 * c,
+                      r * angular_acceleration * c - r * angular_rate**2 * s)
         on_circle = t > self.circle_start
-        x = np.where(on_circle, self.centre[0] + self.radius * np.cos(phase), x0 + (x1 - x0) * fraction)
-        y = np.where(on_circle, self.centre[1] + self.radius * np.sin(phase), y0 + (y1 - y0) * fraction)
+        x, y = (np.where(on_circle, around, along) for around, along in zip(circle, line))
         if x.ndim == 0:
             return float(x), float(y)
         return x, y
@@ -179,3 +278,64 @@ def reference_samples(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "do
             f"the reference path leaves the workspace at t = {t[first]:.4g} s, "
             f"at ({x[first]:.4g}, {y[first]:.4g}) m: {error}") from None
     return x, y, np.unwrap(np.stack([theta1, theta2], axis=-1), axis=0)
+
+
+def joint_reference_rates(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "down"):
+    """The joint reference with its rates and accelerations, from the Jacobian (not by differencing samples).
+
+    ``dq_d = J(q_d)^-1 v_d`` and ``ddq_d = J(q_d)^-1 (a_d - dJ/dt dq_d)``, with
+    ``v_d``, ``a_d`` the hand's reference velocity and acceleration.
+
+    Parameters
+    ----------
+    path : LineDwellCircle
+    t : array_like, shape (n,)
+        Sample times in s, increasing.
+    arm : ArmParams
+    elbow : {"down", "up"}
+
+    Returns
+    -------
+    q_d, dq_d, ddq_d : ndarray, shape (n, 2)
+        In rad, rad/s and rad/s^2.
+
+    Raises
+    ------
+    ValueError
+        Where the arm is singular (``det J = 0``, stretched or folded) while
+        the hand reference moves: no finite joint rate exists there. The
+        paper's constant-speed start from the stretched pose is such a case;
+        the smooth profile starts at rest and has rates everywhere.
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from twolink_lib import PAPER_ARM
+    >>> q, dq, ddq = joint_reference_rates(replace(PAPER_PATH, profile="smooth"), [0.0, 2.0], PAPER_ARM)
+    >>> print(np.round(dq, 4))
+    [[ 0.      0.    ]
+     [-0.6731  0.6387]]
+    """
+    t = np.atleast_1d(real_array("t", t, allowed="finite times in seconds"))
+    _, _, q = reference_samples(path, t, arm, elbow)
+    v = np.stack(path.velocity(t), axis=-1)
+    a = np.stack(path.acceleration(t), axis=-1)
+    J = jacobian(q, arm)
+    determinant = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+    singular = np.abs(determinant) <= 1e-12 * arm.L1 * arm.L2
+    moving = np.hypot(v[:, 0], v[:, 1]) > 0
+    if np.any(singular & moving):
+        first = int(np.flatnonzero(singular & moving)[0])
+        raise ValueError(f"the joint reference has no finite rate at t = {t[first]:.4g} s: the arm is singular "
+                         "there (theta2 = 0 or pi) while the hand reference moves, as in the paper's constant-speed "
+                         "start from the stretched pose; use LineDwellCircle(profile='smooth'), which starts at rest.")
+    # At a singular pose the hand is at rest (checked above), so the rates are zero there.
+    safe = np.where(singular[:, None, None], np.eye(2), J)
+    dq = np.where(singular[:, None], 0.0, np.linalg.solve(safe, v[..., None])[..., 0])
+    q1, q12 = q[:, 0], q[:, 0] + q[:, 1]
+    w1, w12 = dq[:, 0], dq[:, 0] + dq[:, 1]
+    # dJ/dt dq for J = [[-L1 s1 - L2 s12, -L2 s12], [L1 c1 + L2 c12, L2 c12]].
+    bias = np.stack([-arm.L1 * np.cos(q1) * w1**2 - arm.L2 * np.cos(q12) * w12**2,
+                     -arm.L1 * np.sin(q1) * w1**2 - arm.L2 * np.sin(q12) * w12**2], axis=-1)
+    ddq = np.where(singular[:, None], 0.0, np.linalg.solve(safe, (a - bias)[..., None])[..., 0])
+    return q, dq, ddq
