@@ -18,6 +18,7 @@ from twolink_lib.dashboard import (
     GAIN_RANGES,
     HEAT_MAP_PLANES,
     HEAT_MAP_SIZE,
+    HEAT_MAP_SMALLEST,
     PRESETS,
     SAMPLE_TIMES,
     STABILITY_LIMITS,
@@ -542,3 +543,9 @@ def test_the_heat_map_panel_computes_only_when_open(ipympl_backend):
     dashboard.plane.value = HEAT_MAP_PLANES["joint 2: Kp x Ki"]
     assert dashboard.heat_map.heat.plane == ("kp2", "ki2")
     assert dashboard.heat_map.marker.get_offsets().tolist() == [[20.0, 60.0]]
+    # On a slow machine (a cost per run measured high), the next map shrinks to fit its budget.
+    dashboard._heat_size, dashboard._heat_cost = HEAT_MAP_SIZE, 1.0
+    dashboard.controls["ki1"].value = 70.0
+    assert dashboard.heat_map.heat.circle_rms.shape == (HEAT_MAP_SMALLEST, HEAT_MAP_SMALLEST)
+    assert 0.0 < dashboard._heat_cost < 1.0
+    assert f"{HEAT_MAP_SMALLEST} x {HEAT_MAP_SMALLEST} runs" in dashboard.heat_map.axes.get_title()

@@ -429,6 +429,7 @@ HEAT_MAP_PLANES = {"joint 1: Kp x Kd": ("kp1", "kd1"), "joint 2: Kp x Kd": ("kp2
 HEAT_MAP_SIZE = 30
 HEAT_MAP_SMALLEST = 12
 HEAT_MAP_BUDGET = 0.4   # s per map, so dragging a slider feels live
+_HEAT_MAP_COST = 7.5e-8  # s per run, sample and RK4 substep before the first map: 0.6 ms per paper run, 2 cores
 
 #: The map's longest RK4 step in s, twice the dashboard's: it halves the cost; the maps agree with
 #: 1.25 ms steps to 1e-6 of the circle RMS except in runs that chatter at the torque limit
@@ -948,7 +949,8 @@ class TuningDashboard:
         self.legend.add_class("twolink-legend")
 
         self.heat_map = None                # the HeatMapFigure, built when the panel is first opened
-        self._heat_size = HEAT_MAP_SIZE
+        self._heat_size = HEAT_MAP_SIZE     # the largest map side allowed
+        self._heat_cost = _HEAT_MAP_COST    # s per run, sample and RK4 substep, updated from each map
         self.plane = widgets.Dropdown(options=list(HEAT_MAP_PLANES.items()), description="plane",
                                       style={"description_width": "44px"}, layout=widgets.Layout(width="220px"))
         self.heat_note = widgets.HTML(
@@ -1105,10 +1107,13 @@ class TuningDashboard:
             if self.heat_map is None:
                 simulate_batch(self.state.scenario, *([self.state.scenario.kp], [self.state.scenario.ki],
                                                       [self.state.scenario.kd]))   # load the compiled loop
-            heat = compute_heat_map(values, plane, self._heat_size)
-            # Keep the next map within its budget on this machine: fewer runs if this one was slow.
-            per_run = heat.seconds / heat.circle_rms.size
-            self._heat_size = int(np.clip(math.sqrt(HEAT_MAP_BUDGET / per_run), HEAT_MAP_SMALLEST, HEAT_MAP_SIZE))
+            # As many runs as fit the budget on this machine at this sample time: the cost of a run is
+            # about proportional to its samples times its RK4 substeps, measured on the last map.
+            steps = self.state.scenario.n_samples * heat_map_substeps(self.state.scenario.dt)
+            size = int(np.clip(math.sqrt(HEAT_MAP_BUDGET / (self._heat_cost * steps)), HEAT_MAP_SMALLEST,
+                               self._heat_size))
+            heat = compute_heat_map(values, plane, size)
+            self._heat_cost = heat.seconds / (heat.circle_rms.size * steps)
             if self.heat_map is None:
                 canvas = self._new_canvas(HEAT_MAP_FIGURE_SIZE, "twolink-heat-map")
                 self.heat_map = HeatMapFigure(canvas.figure, heat, values)
