@@ -124,3 +124,19 @@ def test_the_kernel_is_compiled_once_whatever_the_inputs_look_like():
     simulate_batch(scenario, kp=np.asfortranarray(np.full((3, 2), 20.0)), ki=[40, 40], kd=[[2, 0.1]] * 3)
     simulate_batch(paper_scenario(), kp=np.full((4, 2), 20.0)[::-1], ki=(40, 40), kd=np.array([2, 0.1]))
     assert len(_closed_loop_batch.signatures) == 1, _closed_loop_batch.signatures
+
+
+@pytest.mark.parametrize("substeps", [None, 4], ids=["adaptive", "rk4-4"])
+def test_batch_is_simulate_bit_for_bit(substeps):
+    from twolink_lib import _kernel
+
+    scenario = dataclasses.replace(paper_scenario(), t_final=6.0)
+    batch = simulate_batch(scenario, *stacked(GAIN_SETS), substeps=substeps)
+    args = _kernel.pack(scenario, simulate(scenario).q_des)
+    steps = 0 if substeps is None else substeps
+    states = _kernel.run_batch(args, *stacked(GAIN_SETS), steps)[0]
+    for row, (kp, ki, kd) in enumerate(GAIN_SETS):
+        single = simulate(dataclasses.replace(scenario, kp=kp, ki=ki, kd=kd), substeps=substeps)
+        np.testing.assert_array_equal(states[row, :, :2], single.q)   # the runs: bit for bit
+        for name in METRICS:   # the metrics, summed over a stack instead of one run: to an ulp or two
+            assert getattr(batch, name)[row] == pytest.approx(getattr(single, name), rel=1e-14), (row, name)

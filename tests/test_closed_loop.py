@@ -145,3 +145,37 @@ def test_bad_solver_options_and_initial_state():
         simulate(spinning)
 
 
+
+
+# --- issue 16: the default engine controls its own error ------------------------------------
+
+#: Gains stable at each sample time: the paper's up to 10 ms, softer ones beyond (the paper's
+#: are unstable at 50 ms).
+SOFT_GAINS = {"kp": (4.0, 4.0), "ki": (2.0, 2.0), "kd": (0.4, 0.05)}
+
+
+@pytest.mark.parametrize("dt", [0.001, 0.002, 0.005, 0.01, 0.02, 0.05])
+def test_the_default_engine_is_within_a_micro_radian_at_every_sample_time(dt):
+    scenario = dataclasses.replace(paper_scenario(), dt=dt, **({} if dt <= 0.01 else SOFT_GAINS))
+    tight = simulate(scenario, engine="reference", rtol=1e-12, atol=1e-12)
+    fast = simulate(scenario)
+    assert np.abs(fast.q - tight.q).max() <= 1e-6
+    if dt == 0.05:   # where 8 fixed RK4 substeps are not enough
+        assert np.abs(simulate(scenario, substeps=8).q - tight.q).max() > 1e-5
+
+
+def test_fixed_substeps_and_tolerance_are_the_two_ways_to_ask():
+    from twolink_lib import _kernel
+
+    scenario = dataclasses.replace(paper_scenario(), t_final=1.0)
+    args = _kernel.pack(scenario, simulate(scenario).q_des)
+    fixed = simulate(scenario, substeps=8)
+    np.testing.assert_array_equal(fixed.q, _kernel.run(args, 8)[0][:, :2])     # the engine before issue 16
+    np.testing.assert_array_equal(simulate(scenario).q, _kernel.run(args, 0, 1e-7)[0][:, :2])
+    loose, tight = simulate(scenario, tolerance=1e-4), simulate(scenario, tolerance=1e-10)
+    assert 1e-9 < np.abs(loose.q - tight.q).max() < 1e-3
+    with pytest.raises(ValueError, match="not both"):
+        simulate(scenario, substeps=8, tolerance=1e-6)
+    for bad in (0.0, -1.0, 1e-20, 0.5):
+        with pytest.raises(ValueError, match="tolerance"):
+            simulate(scenario, tolerance=bad)

@@ -9,11 +9,15 @@ needs to read first:
   options as ``PIDOptions.codes(dt)``);
 * :func:`run` (one run) and :func:`run_batch` (one run per gain set, the sets
   spread over the cores), the only callers of the compiled loop;
+* the two ways the loop integrates the arm over one control interval: the
+  default error-controlled Dormand-Prince 5(4) steps (:func:`_adaptive_interval`,
+  ``substeps=0``) and fixed-step RK4 (``substeps >= 1``, the engine before
+  issue 16);
 * the clean-up of cached compiled kernels that are older than the formulas
   they compile in.
 
 A new controller mode, sensor or actuator is one field in :class:`KernelArgs`
-and :func:`pack` and its use in :func:`_closed_loop_rk4`; ``simulate`` and
+and :func:`pack` and its use in :func:`_closed_loop`; ``simulate`` and
 ``simulate_batch`` then have it both.
 
 The loop is numba-compiled plain float maths; with ``NUMBA_DISABLE_JIT=1``
@@ -28,11 +32,52 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
+from numba.extending import register_jitable
 
 from .dynamics import MAX_ANGLE, MAX_SPEED, acceleration_terms
 from .pid import pid_update
 
-__all__ = ["KernelArgs", "pack", "run", "run_batch"]
+__all__ = ["KernelArgs", "pack", "run", "run_batch", "ADAPTIVE", "DEFAULT_TOLERANCE", "STEP_BUDGET",
+           "DIVERGED", "TOO_MANY_STEPS"]
+
+#: ``substeps`` value that asks the loop for error-controlled steps instead of fixed RK4 steps.
+ADAPTIVE = 0
+
+#: The adaptive steps' local error bound per step, relative to ``1 + |x_i|`` for every state
+#: component (angles and rates). Chosen by measurement: it keeps the joint angles within
+#: 1e-8 rad of a tight reference at every dt from 1 ms to 50 ms (tests/test_closed_loop.py
+#: checks 1e-6 rad; 1e-5 would give 1.5e-6 rad at 50 ms), and a run saturated 23 % of the
+#: time within 3e-7 rad (1e-6 would give 7e-6 rad there, worse than 8 fixed RK4 substeps).
+DEFAULT_TOLERANCE = 1e-7
+
+#: Most Dormand-Prince steps (accepted or rejected) the adaptive loop takes per 10 ms of a
+#: control interval (at least one interval's worth) before it gives up: a run that needs
+#: more is stiff or violently fast, and the caller explains which. 64 is about 14 times the
+#: work of the old fixed 8 RK4 substeps; the paper scenario's worst interval (the first)
+#: takes 8, a 50 ms run's worst 20 to 50.
+STEP_BUDGET = 64
+
+#: Why a run stopped, the kernel's fourth result: the state left the sane range, or the
+#: adaptive steps ran out of STEP_BUDGET or were held by stability (a stiff arm).
+DIVERGED, TOO_MANY_STEPS = 1, 2
+
+# Dormand-Prince 5(4) (Hairer, Norsett and Wanner, Solving ODEs I, table 5.2): the stages'
+# coefficients, the fifth-order weights (the seventh stage's row, so the last evaluation is
+# the next step's first: FSAL) and the difference of the two orders' weights (the error).
+_A21 = 1.0 / 5.0
+_A31, _A32 = 3.0 / 40.0, 9.0 / 40.0
+_A41, _A42, _A43 = 44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0
+_A51, _A52, _A53, _A54 = 19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0
+_A61, _A62, _A63, _A64, _A65 = 9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0
+_B1, _B3, _B4, _B5, _B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0
+_E1, _E3, _E4, _E5, _E6, _E7 = (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0,
+                                22.0 / 525.0, -1.0 / 40.0)
+# The step-size controller: h_new = h * clip(SAFETY * err**(-1/5), SHRINK, GROW).
+_SAFETY, _SHRINK, _GROW = 0.9, 0.2, 5.0
+# Hairer's stiffness test: h |lambda| estimated from the last two stages beyond 3.25 (the
+# method's stability bound on the negative real axis is about 3.3) on this many accepted
+# steps in a row means that stability, not accuracy, holds the step.
+_STIFF_HL, _STIFF_STEPS, _CALM_STEPS = 3.25, 15, 6
 
 
 class KernelArgs(NamedTuple):
@@ -72,34 +117,171 @@ def pack(scenario, q_des) -> KernelArgs:
         on_measurement=on_measurement, filter_coefficient=filter_coefficient, tracking_gain=tracking_gain)
 
 
-def run(args: KernelArgs, substeps: int):
-    """One closed-loop run: ``(states (n, 4), tau (n, 2), failed_at)``.
+def run(args: KernelArgs, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_TOLERANCE):
+    """One closed-loop run: ``(states (n, 4), tau (n, 2), failed_at, reason)``.
 
-    ``failed_at`` is the first sample whose state is not sane, or -1.
+    ``substeps`` fixed RK4 steps per control interval, or :data:`ADAPTIVE`
+    (0) for error-controlled steps with local error ``tolerance``.
+    ``failed_at`` is the first sample whose state is not sane, or -1;
+    ``reason`` is 0, :data:`DIVERGED` or :data:`TOO_MANY_STEPS`.
     """
-    return _closed_loop_rk4(args.q_des, args.x0, args.coefficients, args.kp, args.ki, args.kd, args.dt,
-                            args.torque_limit, substeps, args.anti_windup, args.on_measurement,
-                            args.filter_coefficient, args.tracking_gain)
+    return _closed_loop(args.q_des, args.x0, args.coefficients, args.kp, args.ki, args.kd, args.dt,
+                        args.torque_limit, substeps, tolerance, args.anti_windup, args.on_measurement,
+                        args.filter_coefficient, args.tracking_gain)
 
 
-def run_batch(args: KernelArgs, kp, ki, kd, substeps: int):
+def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_TOLERANCE):
     """One run per row of the gain arrays ``kp, ki, kd`` (m, 2), in place of ``args``' gains.
 
-    Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,))``. The gain
-    arrays must be C-ordered float arrays, so numba compiles one signature.
+    Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,), reason (m,))``.
+    The gain arrays must be C-ordered float arrays, so numba compiles one
+    signature. Every run is :func:`run`'s, bit for bit.
     """
     return _closed_loop_batch(args.q_des, args.x0, args.coefficients, kp, ki, kd, args.dt, args.torque_limit,
-                              substeps, args.anti_windup, args.on_measurement, args.filter_coefficient,
-                              args.tracking_gain)
+                              substeps, tolerance, args.anti_windup, args.on_measurement,
+                              args.filter_coefficient, args.tracking_gain)
+
+
+@register_jitable
+def _rk4_interval(q1, q2, w1, w2, u1, u2, c, dt, substeps):
+    """``substeps`` classical RK4 steps over one interval of length ``dt`` under the torque (u1, u2)."""
+    h = dt / substeps
+    for _ in range(substeps):
+        # RK4 on (angle, rate): stage s has rate rate_s (the angle's slope) and
+        # acceleration acc_s (the rate's slope); the suffix _1 or _2 is the joint.
+        acc1_1, acc1_2 = acceleration_terms(q1, q2, w1, w2, u1, u2, c)
+        rate2_1, rate2_2 = w1 + 0.5 * h * acc1_1, w2 + 0.5 * h * acc1_2
+        acc2_1, acc2_2 = acceleration_terms(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2,
+                                            rate2_1, rate2_2, u1, u2, c)
+        rate3_1, rate3_2 = w1 + 0.5 * h * acc2_1, w2 + 0.5 * h * acc2_2
+        acc3_1, acc3_2 = acceleration_terms(q1 + 0.5 * h * rate2_1, q2 + 0.5 * h * rate2_2,
+                                            rate3_1, rate3_2, u1, u2, c)
+        rate4_1, rate4_2 = w1 + h * acc3_1, w2 + h * acc3_2
+        acc4_1, acc4_2 = acceleration_terms(q1 + h * rate3_1, q2 + h * rate3_2,
+                                            rate4_1, rate4_2, u1, u2, c)
+        q1 += h / 6.0 * (w1 + 2.0 * rate2_1 + 2.0 * rate3_1 + rate4_1)
+        q2 += h / 6.0 * (w2 + 2.0 * rate2_2 + 2.0 * rate3_2 + rate4_2)
+        w1 += h / 6.0 * (acc1_1 + 2.0 * acc2_1 + 2.0 * acc3_1 + acc4_1)
+        w2 += h / 6.0 * (acc1_2 + 2.0 * acc2_2 + 2.0 * acc3_2 + acc4_2)
+    return q1, q2, w1, w2
+
+
+@register_jitable
+def _dormand_prince_step(q1, q2, w1, w2, acc1_1, acc1_2, u1, u2, c, h, tolerance):
+    """One Dormand-Prince 5(4) step of length ``h`` from (q, w) whose acceleration is acc1.
+
+    Stage s is the state (Q_s, W_s) with acceleration acc_s; its slope is
+    (W_s, acc_s). Returns the fifth-order state, its acceleration (the next
+    step's first stage), the error norm (the largest component of the
+    embedded error over ``tolerance * (1 + |x_i|)``: accept the step when it
+    is <= 1) and whether Hairer's estimate of ``h |lambda|`` from the last two
+    stages is beyond the stability bound.
+    """
+    # stage 2
+    Q2_1 = q1 + h * (_A21 * w1)
+    Q2_2 = q2 + h * (_A21 * w2)
+    W2_1 = w1 + h * (_A21 * acc1_1)
+    W2_2 = w2 + h * (_A21 * acc1_2)
+    acc2_1, acc2_2 = acceleration_terms(Q2_1, Q2_2, W2_1, W2_2, u1, u2, c)
+    # stage 3
+    Q3_1 = q1 + h * (_A31 * w1 + _A32 * W2_1)
+    Q3_2 = q2 + h * (_A31 * w2 + _A32 * W2_2)
+    W3_1 = w1 + h * (_A31 * acc1_1 + _A32 * acc2_1)
+    W3_2 = w2 + h * (_A31 * acc1_2 + _A32 * acc2_2)
+    acc3_1, acc3_2 = acceleration_terms(Q3_1, Q3_2, W3_1, W3_2, u1, u2, c)
+    # stage 4
+    Q4_1 = q1 + h * (_A41 * w1 + _A42 * W2_1 + _A43 * W3_1)
+    Q4_2 = q2 + h * (_A41 * w2 + _A42 * W2_2 + _A43 * W3_2)
+    W4_1 = w1 + h * (_A41 * acc1_1 + _A42 * acc2_1 + _A43 * acc3_1)
+    W4_2 = w2 + h * (_A41 * acc1_2 + _A42 * acc2_2 + _A43 * acc3_2)
+    acc4_1, acc4_2 = acceleration_terms(Q4_1, Q4_2, W4_1, W4_2, u1, u2, c)
+    # stage 5
+    Q5_1 = q1 + h * (_A51 * w1 + _A52 * W2_1 + _A53 * W3_1 + _A54 * W4_1)
+    Q5_2 = q2 + h * (_A51 * w2 + _A52 * W2_2 + _A53 * W3_2 + _A54 * W4_2)
+    W5_1 = w1 + h * (_A51 * acc1_1 + _A52 * acc2_1 + _A53 * acc3_1 + _A54 * acc4_1)
+    W5_2 = w2 + h * (_A51 * acc1_2 + _A52 * acc2_2 + _A53 * acc3_2 + _A54 * acc4_2)
+    acc5_1, acc5_2 = acceleration_terms(Q5_1, Q5_2, W5_1, W5_2, u1, u2, c)
+    # stage 6
+    Q6_1 = q1 + h * (_A61 * w1 + _A62 * W2_1 + _A63 * W3_1 + _A64 * W4_1 + _A65 * W5_1)
+    Q6_2 = q2 + h * (_A61 * w2 + _A62 * W2_2 + _A63 * W3_2 + _A64 * W4_2 + _A65 * W5_2)
+    W6_1 = w1 + h * (_A61 * acc1_1 + _A62 * acc2_1 + _A63 * acc3_1 + _A64 * acc4_1 + _A65 * acc5_1)
+    W6_2 = w2 + h * (_A61 * acc1_2 + _A62 * acc2_2 + _A63 * acc3_2 + _A64 * acc4_2 + _A65 * acc5_2)
+    acc6_1, acc6_2 = acceleration_terms(Q6_1, Q6_2, W6_1, W6_2, u1, u2, c)
+    # the fifth-order solution, and stage 7 at it
+    nq1 = q1 + h * (_B1 * w1 + _B3 * W3_1 + _B4 * W4_1 + _B5 * W5_1 + _B6 * W6_1)
+    nq2 = q2 + h * (_B1 * w2 + _B3 * W3_2 + _B4 * W4_2 + _B5 * W5_2 + _B6 * W6_2)
+    nw1 = w1 + h * (_B1 * acc1_1 + _B3 * acc3_1 + _B4 * acc4_1 + _B5 * acc5_1 + _B6 * acc6_1)
+    nw2 = w2 + h * (_B1 * acc1_2 + _B3 * acc3_2 + _B4 * acc4_2 + _B5 * acc5_2 + _B6 * acc6_2)
+    acc7_1, acc7_2 = acceleration_terms(nq1, nq2, nw1, nw2, u1, u2, c)
+    # the embedded error, component by component, against tolerance * (1 + |x_i|)
+    e_q1 = h * (_E1 * w1 + _E3 * W3_1 + _E4 * W4_1 + _E5 * W5_1 + _E6 * W6_1 + _E7 * nw1)
+    e_q2 = h * (_E1 * w2 + _E3 * W3_2 + _E4 * W4_2 + _E5 * W5_2 + _E6 * W6_2 + _E7 * nw2)
+    e_w1 = h * (_E1 * acc1_1 + _E3 * acc3_1 + _E4 * acc4_1 + _E5 * acc5_1 + _E6 * acc6_1 + _E7 * acc7_1)
+    e_w2 = h * (_E1 * acc1_2 + _E3 * acc3_2 + _E4 * acc4_2 + _E5 * acc5_2 + _E6 * acc6_2 + _E7 * acc7_2)
+    error = max(abs(e_q1) / (1.0 + max(abs(q1), abs(nq1))), abs(e_q2) / (1.0 + max(abs(q2), abs(nq2))),
+                abs(e_w1) / (1.0 + max(abs(w1), abs(nw1))), abs(e_w2) / (1.0 + max(abs(w2), abs(nw2)))) / tolerance
+    # Hairer's stiffness test: h |lambda| ~ h |f(x7) - f(x6)| / |x7 - x6| beyond _STIFF_HL, squared
+    slope = (nw1 - W6_1) ** 2 + (nw2 - W6_2) ** 2 + (acc7_1 - acc6_1) ** 2 + (acc7_2 - acc6_2) ** 2
+    spread = (nq1 - Q6_1) ** 2 + (nq2 - Q6_2) ** 2 + (nw1 - W6_1) ** 2 + (nw2 - W6_2) ** 2
+    stiff = h * h * slope > _STIFF_HL * _STIFF_HL * spread
+    return nq1, nq2, nw1, nw2, acc7_1, acc7_2, error, stiff
+
+
+@register_jitable
+def _adaptive_interval(q1, q2, w1, w2, u1, u2, c, dt, h, tolerance):
+    """Error-controlled Dormand-Prince steps over one interval of length ``dt`` under (u1, u2).
+
+    ``h`` is the step the previous interval proposed. Each interval is cut
+    into equal steps no longer than the proposal, so its last step ends
+    exactly at ``t_{k+1}``, where the torque changes. Returns the state at
+    the interval's end, the proposal for the next interval and 0, or
+    :data:`TOO_MANY_STEPS` when the interval took more than
+    :data:`STEP_BUDGET` steps per 10 ms or the arm proved stiff.
+    """
+    acc1, acc2 = acceleration_terms(q1, q2, w1, w2, u1, u2, c)
+    t = 0.0
+    stiff, calm = 0, 0
+    for _ in range(STEP_BUDGET * max(math.ceil(dt / 0.01 - 1e-9), 1)):
+        remaining = dt - t
+        pieces = max(math.ceil(remaining / h - 1e-9), 1)
+        step = remaining / pieces
+        nq1, nq2, nw1, nw2, nacc1, nacc2, error, held = _dormand_prince_step(
+            q1, q2, w1, w2, acc1, acc2, u1, u2, c, step, tolerance)
+        if not error <= 1.0:   # too large, or NaN from a step that blew up: shorter
+            factor = _SHRINK if not error < math.inf else max(_SHRINK, _SAFETY * error ** -0.2)
+            h = step * factor
+            continue
+        q1, q2, w1, w2, acc1, acc2 = nq1, nq2, nw1, nw2, nacc1, nacc2
+        # h = min(step * min(_GROW, _SAFETY * error**-0.2), dt), without the power when dt wins
+        reach = _SAFETY * step / dt
+        if error <= reach * reach * reach * reach * reach:
+            h = min(step * _GROW, dt)
+        else:
+            h = min(step * min(_GROW, _SAFETY * error ** -0.2), dt)
+        if held:
+            stiff, calm = stiff + 1, 0
+            if stiff == _STIFF_STEPS:
+                return q1, q2, w1, w2, h, TOO_MANY_STEPS
+        else:
+            calm += 1
+            if calm == _CALM_STEPS:
+                stiff = 0
+        if pieces == 1:
+            return q1, q2, w1, w2, h, 0
+        t += step
+    return q1, q2, w1, w2, h, TOO_MANY_STEPS
 
 
 @njit(cache=True)
-def _closed_loop_rk4(q_des, x0, c, kp, ki, kd, dt, limit, substeps,
-                     anti_windup, on_measurement, filter_coefficient, tracking_gain):
-    """The control loop with RK4 between samples, in plain float maths.
+def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
+                 anti_windup, on_measurement, filter_coefficient, tracking_gain):
+    """The control loop, in plain float maths.
 
-    Returns ``(states (n, 4), tau (n, 2), failed_at)`` where ``failed_at`` is
-    the first sample whose state is not sane, or -1.
+    Between samples: ``substeps`` RK4 steps, or with ``substeps = 0``
+    Dormand-Prince steps whose local error stays within ``tolerance``.
+    Returns ``(states (n, 4), tau (n, 2), failed_at, reason)`` where
+    ``failed_at`` is the first sample whose state is not sane or that the
+    adaptive steps could not reach, or -1, and ``reason`` says which.
     """
     n = q_des.shape[0]
     states = np.empty((n, 4))
@@ -109,7 +291,7 @@ def _closed_loop_rk4(q_des, x0, c, kp, ki, kd, dt, limit, substeps,
     previous_derivative = np.zeros(2)
     previous_measured = np.array([x0[0], x0[1]])
     q1, q2, w1, w2 = x0[0], x0[1], x0[2], x0[3]
-    h = dt / substeps
+    h = dt   # the adaptive steps' proposal, carried from one interval to the next
     for k in range(n):
         states[k, 0], states[k, 1], states[k, 2], states[k, 3] = q1, q2, w1, w2
         measured = (q1, q2)
@@ -124,46 +306,37 @@ def _closed_loop_rk4(q_des, x0, c, kp, ki, kd, dt, limit, substeps,
         if k == n - 1:
             break
         u1, u2 = tau[k, 0], tau[k, 1]
-        for _ in range(substeps):
-            # RK4 on (angle, rate): stage s has rate rate_s (the angle's slope) and
-            # acceleration acc_s (the rate's slope); the suffix _1 or _2 is the joint.
-            acc1_1, acc1_2 = acceleration_terms(q1, q2, w1, w2, u1, u2, c)
-            rate2_1, rate2_2 = w1 + 0.5 * h * acc1_1, w2 + 0.5 * h * acc1_2
-            acc2_1, acc2_2 = acceleration_terms(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2,
-                                                rate2_1, rate2_2, u1, u2, c)
-            rate3_1, rate3_2 = w1 + 0.5 * h * acc2_1, w2 + 0.5 * h * acc2_2
-            acc3_1, acc3_2 = acceleration_terms(q1 + 0.5 * h * rate2_1, q2 + 0.5 * h * rate2_2,
-                                                rate3_1, rate3_2, u1, u2, c)
-            rate4_1, rate4_2 = w1 + h * acc3_1, w2 + h * acc3_2
-            acc4_1, acc4_2 = acceleration_terms(q1 + h * rate3_1, q2 + h * rate3_2,
-                                                rate4_1, rate4_2, u1, u2, c)
-            q1 += h / 6.0 * (w1 + 2.0 * rate2_1 + 2.0 * rate3_1 + rate4_1)
-            q2 += h / 6.0 * (w2 + 2.0 * rate2_2 + 2.0 * rate3_2 + rate4_2)
-            w1 += h / 6.0 * (acc1_1 + 2.0 * acc2_1 + 2.0 * acc3_1 + acc4_1)
-            w2 += h / 6.0 * (acc1_2 + 2.0 * acc2_2 + 2.0 * acc3_2 + acc4_2)
+        if substeps > 0:
+            q1, q2, w1, w2 = _rk4_interval(q1, q2, w1, w2, u1, u2, c, dt, substeps)
+        else:
+            q1, q2, w1, w2, h, reason = _adaptive_interval(q1, q2, w1, w2, u1, u2, c, dt, h, tolerance)
+            if reason != 0:
+                states[k + 1:, :] = np.nan
+                return states, tau, k + 1, reason
         finite = math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)
         if not finite or abs(w1) > MAX_SPEED or abs(w2) > MAX_SPEED or abs(q1) > MAX_ANGLE or abs(q2) > MAX_ANGLE:
             states[k + 1:, :] = np.nan
-            return states, tau, k + 1
-    return states, tau, -1
+            return states, tau, k + 1, DIVERGED
+    return states, tau, -1, 0
 
 
 @njit(parallel=True, cache=True)
-def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps,
+def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                        anti_windup, on_measurement, filter_coefficient, tracking_gain):
     """The fast engine's loop once per gain set (rows of kp, ki, kd), the sets run in parallel.
 
-    Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,))``.
+    Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,), reason (m,))``.
     """
     count, n = kp.shape[0], q_des.shape[0]
     states = np.empty((count, n, 4))
     tau = np.empty((count, n, 2))
     failed_at = np.empty(count, dtype=np.int64)
+    reason = np.empty(count, dtype=np.int64)
     for i in prange(count):
-        states[i], tau[i], failed_at[i] = _closed_loop_rk4(
-            q_des, x0, c, kp[i], ki[i], kd[i], dt, limit, substeps,
+        states[i], tau[i], failed_at[i], reason[i] = _closed_loop(
+            q_des, x0, c, kp[i], ki[i], kd[i], dt, limit, substeps, tolerance,
             anti_windup, on_measurement, filter_coefficient, tracking_gain)
-    return states, tau, failed_at
+    return states, tau, failed_at, reason
 
 
 # Files whose code the kernels compile in: an edit to any of them must invalidate the cache.
@@ -184,7 +357,7 @@ def _drop_stale_compiled_kernels() -> None:
     """
     package = Path(__file__).parent
     newest = max((package / name).stat().st_mtime for name in _COMPILED_SOURCES)
-    cache = getattr(getattr(_closed_loop_rk4, "_cache", None), "_cache_path", None)
+    cache = getattr(getattr(_closed_loop, "_cache", None), "_cache_path", None)
     for folder in {package / "__pycache__", *([Path(cache)] if cache else [])}:
         for index in folder.glob("_kernel.*.nbi"):
             try:

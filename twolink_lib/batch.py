@@ -27,7 +27,7 @@ import numpy as np
 
 from . import _kernel
 from ._validation import count, gain_sets
-from .closed_loop import MAX_SUBSTEPS
+from .closed_loop import _fast_options
 from .kinematics import hand_position
 from .metrics import RunMetrics, run_metrics
 from .scenario import Scenario
@@ -87,7 +87,7 @@ class BatchMetrics:
         return self.kp.shape[0]
 
 
-def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8,
+def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int | None = None, tolerance: float | None = None,
                    memory_budget: int = MEMORY_BUDGET) -> BatchMetrics:
     """Simulate ``scenario`` once per PID gain set and return the metrics of every run.
 
@@ -141,7 +141,7 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8,
     if not isinstance(scenario, Scenario):
         raise TypeError(f"simulate_batch() needs a Scenario, not {type(scenario).__name__}; "
                         "start from paper_scenario().")
-    substeps = count("substeps", substeps, maximum=MAX_SUBSTEPS)
+    steps, tolerance = _fast_options(substeps, tolerance)
     memory_budget = count("memory_budget", memory_budget, maximum=1 << 50)
     kp, ki, kd = gain_sets(kp=kp, ki=ki, kd=kd)
     count("the number of gain sets N", kp.shape[0], maximum=MAX_SETS)
@@ -155,7 +155,7 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int = 8,
     diverged = np.empty(sets, dtype=bool)
     for first in range(0, sets, chunk):
         rows = slice(first, first + chunk)
-        states, tau, failed_at = _kernel.run_batch(args, kp[rows], ki[rows], kd[rows], substeps)
+        states, tau, failed_at, _ = _kernel.run_batch(args, kp[rows], ki[rows], kd[rows], steps, tolerance)
         for name, values in asdict(_metrics(scenario, t, states, q_des, tau, xe_d, ye_d)).items():
             values[failed_at >= 0] = math.nan
             metrics[name][rows] = values

@@ -47,7 +47,8 @@ from .pid import PID
 from .scenario import Scenario
 from .trajectory import reference_samples
 
-__all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "MAX_SUBSTEPS", "MAX_EVALUATIONS", "fastest_mode"]
+__all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "MAX_SUBSTEPS", "MAX_EVALUATIONS",
+           "DEFAULT_TOLERANCE", "MIN_TOLERANCE", "fastest_mode"]
 
 ENGINES = ("fast", "reference")
 
@@ -67,6 +68,12 @@ _RK4_BOUND, _RK4_TARGET = 2.8, 2.5
 # _SENSITIVE_ANGLE rad anywhere (regular saturated runs agree to about 1e-5 rad).
 _HEAVY_SATURATION = 0.05
 _SENSITIVE_ANGLE = 1e-3
+
+#: The adaptive engine's default local error bound per step (see :func:`simulate`).
+DEFAULT_TOLERANCE = _kernel.DEFAULT_TOLERANCE
+
+#: Tighter tolerances than this are below double round-off on the arm's states.
+MIN_TOLERANCE = 1e-14
 
 
 class SimulationError(RuntimeError):
@@ -148,8 +155,8 @@ class SimulationResult:
         return text
 
 
-def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
-             method: str = "DOP853", rtol: float = 1e-10, atol: float = 1e-10,
+def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int | None = None,
+             tolerance: float | None = None, method: str = "DOP853", rtol: float = 1e-10, atol: float = 1e-10,
              max_evaluations: int = MAX_EVALUATIONS) -> SimulationResult:
     """Simulate the closed loop described by ``scenario``.
 
@@ -203,7 +210,7 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
         raise SimulationError(f"the initial state {scenario.initial_state} is outside the sane range: angles "
                               f"within {MAX_ANGLE:g} rad and rates within {MAX_SPEED:g} rad/s.")
     if engine == "fast":
-        substeps = count("substeps", substeps, maximum=MAX_SUBSTEPS)
+        steps, tolerance = _fast_options(substeps, tolerance)
     else:
         rtol, atol = _check_solver_options(method, rtol, atol)
         max_evaluations = count("max_evaluations", max_evaluations, maximum=10**12)
@@ -211,9 +218,9 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
     xe_d, ye_d, q_des = reference_samples(scenario.path, t, scenario.arm, scenario.elbow)
     args = _kernel.pack(scenario, q_des)
     if engine == "fast":
-        states, tau, failed_at = _kernel.run(args, substeps)
+        states, tau, failed_at, reason = _kernel.run(args, steps, tolerance)
         if failed_at >= 0:
-            raise SimulationError(_fast_failure_message(scenario, args, states, tau, failed_at, substeps))
+            raise SimulationError(_fast_failure_message(scenario, args, states, tau, failed_at, substeps, reason))
     else:
         states, tau, failed_at, broke_down = _run_reference(scenario, q_des, method, rtol, atol, max_evaluations)
         if broke_down:
@@ -228,23 +235,46 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int = 8,
     metrics = run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)
     reproducible = True
     if metrics.saturation > _HEAVY_SATURATION:
-        reproducible = _agrees_with_a_second_run(args, states, engine, substeps)
+        reproducible = _agrees_with_a_second_run(args, states, engine, substeps, tolerance)
     return SimulationResult(scenario=scenario, t=t, q=q, dq=dq, q_des=q_des, tau=tau, xe=xe, ye=ye,
                             xe_d=xe_d, ye_d=ye_d, **asdict(metrics), reproducible=reproducible)
 
 
-def _agrees_with_a_second_run(args, states, engine: str, substeps: int) -> bool:
+def _fast_options(substeps, tolerance) -> tuple[int, float]:
+    """The kernel's ``(substeps, tolerance)`` for the fast engine's options, checked.
+
+    ``substeps`` given: that many fixed RK4 steps (and no tolerance); else
+    adaptive steps (``substeps = 0`` to the kernel) with ``tolerance``,
+    :data:`DEFAULT_TOLERANCE` unless given.
+    """
+    if substeps is not None:
+        if tolerance is not None:
+            raise ValueError("give substeps (fixed RK4 steps) or tolerance (error-controlled steps), not both.")
+        return count("substeps", substeps, maximum=MAX_SUBSTEPS), DEFAULT_TOLERANCE
+    if tolerance is None:
+        return _kernel.ADAPTIVE, DEFAULT_TOLERANCE
+    tolerance = positive_number("tolerance", tolerance, allowed="a tolerance, a finite number > 0")
+    if not MIN_TOLERANCE <= tolerance <= 1e-2:
+        raise ValueError(f"tolerance = {tolerance!r} is not allowed: it must be from {MIN_TOLERANCE:g} (round-off) "
+                         "to 0.01.")
+    return _kernel.ADAPTIVE, tolerance
+
+
+def _agrees_with_a_second_run(args, states, engine: str, substeps, tolerance: float) -> bool:
     """Whether a second integration of a heavily saturated run stays within _SENSITIVE_ANGLE rad of it.
 
-    Fast engine: twice the substeps (half as many at the bound); reference
-    engine: the fast engine with 16. A second run that fails proves nothing
-    either way, so the run counts as reproducible then.
+    Fast engine with fixed steps: twice the substeps (half as many at the
+    bound); adaptive: a tolerance 100 times tighter; reference engine: the
+    fast engine with 16 fixed substeps. A second run that fails proves
+    nothing either way, so the run counts as reproducible then.
     """
-    if engine == "fast":
-        other = 2 * substeps if 2 * substeps <= MAX_SUBSTEPS else substeps // 2
+    if engine != "fast":
+        second, _, failed_at, _ = _kernel.run(args, 16)
+    elif substeps is None:
+        second, _, failed_at, _ = _kernel.run(args, _kernel.ADAPTIVE, max(tolerance / 100, MIN_TOLERANCE))
     else:
-        other = 16
-    second, _, failed_at = _kernel.run(args, max(other, 1))
+        other = 2 * substeps if 2 * substeps <= MAX_SUBSTEPS else substeps // 2
+        second, _, failed_at, _ = _kernel.run(args, max(other, 1))
     if failed_at >= 0:
         return True
     return bool(np.abs(second[:, :2] - states[:, :2]).max() <= _SENSITIVE_ANGLE)
@@ -280,25 +310,42 @@ def fastest_mode(x, tau, coefficients) -> float:
         return float(np.abs(np.linalg.eigvals(jacobian)).max())
 
 
-def _fast_failure_message(scenario: Scenario, args, states, tau, failed_at: int, substeps: int) -> str:
-    """Why the fast engine blew up: a stiff arm (and what finishes) or an unstable loop."""
+def _fast_failure_message(scenario: Scenario, args, states, tau, failed_at: int, substeps, reason: int) -> str:
+    """Why the fast engine stopped: a stiff arm (and what finishes) or an unstable loop.
+
+    ``substeps`` is None for the adaptive steps. Their error control keeps
+    them stable, so when they diverge the loop is unstable; when they run out
+    of steps in one interval (or hold at their stability bound), the arm's
+    fastest mode at the last sane state tells a stiff arm, judged by the
+    fixed-step engine's 8 RK4 substeps, from a loop that is blowing up.
+    """
     time = scenario.times[failed_at]
     last = failed_at - 1
+    if substeps is None and reason != _kernel.TOO_MANY_STEPS:
+        return _divergence_message(scenario, time)
     rate = fastest_mode(states[last], tau[last], args.coefficients)
-    h = scenario.dt / substeps
+    judged = 8 if substeps is None else substeps
+    h = scenario.dt / judged
     if not h * rate > _RK4_BOUND:
         return _divergence_message(scenario, time)
     needed = math.ceil(scenario.dt * rate / _RK4_TARGET) if math.isfinite(rate) else math.inf
-    stiff = (f"the arm is stiff at t = {scenario.dt * last:.3f} s: its fastest mode is |lambda| = {rate:.3g} 1/s, "
-             f"and RK4 with {substeps} substeps (h = {h:.3g} s) has h |lambda| = {h * rate:.3g}, beyond its "
-             f"stability bound of about {_RK4_BOUND}")
+    if substeps is None:
+        stiff = (f"the arm is stiff at t = {scenario.dt * last:.3f} s: its fastest mode is |lambda| = {rate:.3g} 1/s, "
+                 f"so explicit steps are held by stability, not accuracy: the adaptive engine stopped after "
+                 f"{_kernel.STEP_BUDGET} steps in one interval or {_kernel._STIFF_STEPS} in a row at its stability "
+                 f"bound, and RK4 with 8 substeps (h = {h:.3g} s) has h |lambda| = {h * rate:.3g}, beyond its "
+                 f"stability bound of about {_RK4_BOUND}")
+    else:
+        stiff = (f"the arm is stiff at t = {scenario.dt * last:.3f} s: its fastest mode is |lambda| = {rate:.3g} 1/s, "
+                 f"and RK4 with {substeps} substeps (h = {h:.3g} s) has h |lambda| = {h * rate:.3g}, beyond its "
+                 f"stability bound of about {_RK4_BOUND}")
     implicit = "engine='reference' with method='Radau' or 'BDF' (implicit methods, made for stiff arms)"
     if needed > MAX_SUBSTEPS:
         return (f"the simulation diverged at t = {time:.3f} s: {stiff}; it would need about {needed:.3g} "
                 f"substeps, more than the {MAX_SUBSTEPS} allowed, so use {implicit}.")
     retry = 1 << max(needed - 1, 1).bit_length()   # the next power of two
     retry = min(max(retry, needed), MAX_SUBSTEPS)
-    _, _, failed_again = _kernel.run(args, retry)
+    _, _, failed_again, _ = _kernel.run(args, retry)
     if failed_again < 0:
         return (f"the simulation diverged at t = {time:.3f} s: {stiff}. With substeps={retry} the same run "
                 f"finishes: call simulate(scenario, substeps={retry}), or use {implicit}.")
