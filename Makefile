@@ -56,7 +56,7 @@ exercises: setup-test
 	$(PY) tools/make_exercises.py
 
 dashboard: setup
-	$(BIN)/voila --no-browser --Voila.ip=127.0.0.1 --port=$(PORT) notebooks/05_pid_tuning.ipynb
+	$(BIN)/voila --no-browser --Voila.ip=127.0.0.1 --port=$(PORT) notebooks/dashboard.ipynb
 
 # Needs the network: asks the package index about every pin of both files (no wheel is downloaded).
 check-pins: setup
