@@ -10,7 +10,11 @@ laptop and a fast server:
     default engine within 1e-6 rad of a tight reference. For scale, the same
     RK4 loop compiled from C with gcc -O2 (written to a temporary folder) and
     the library's kernel run as plain Python (``NUMBA_DISABLE_JIT=1``);
-(b) 1,000 gain sets through ``simulate_batch``: goal at most 1 s;
+    The default engine's error-controlled steps against the fixed 8 RK4
+    substeps it replaced (issue 16): goal at least 2x faster, the kernel alone
+    and the whole simulate() call, at equal or better accuracy;
+(b) 1,000 gain sets through ``simulate_batch``: goal at most 0.35 s (on two
+    cores, with one other busy process), and the old 8 substeps for scale;
 (c) one dashboard update (simulate and redraw, kernel side, Agg canvas):
     goal at most 30 ms.
 
@@ -39,7 +43,8 @@ from twolink_lib.arm import COEFFICIENT_NAMES
 
 GOAL_SPEEDUP = 50.0          # default engine vs the paper-style loop
 GOAL_ACCURACY = 1e-6         # rad, default engine vs a tight reference
-GOAL_BATCH = 1.0             # s for 1,000 gain sets
+GOAL_BATCH = 0.35            # s for 1,000 gain sets
+GOAL_VS_FIXED = 2.0          # default engine vs the fixed 8 RK4 substeps, kernel and simulate()
 GOAL_UPDATE = 0.030          # s for one dashboard update, kernel side
 FAILURES: list[str] = []
 
@@ -231,6 +236,14 @@ def compiled_kernel(scenario):
     return lambda: _kernel.run(args, 8)
 
 
+def adaptive_kernel(scenario):
+    """The default engine's loop alone (error-controlled steps), as :func:`compiled_kernel`."""
+    from twolink_lib import _kernel
+
+    args = _kernel.pack(scenario, joint_reference(scenario.path, scenario.times, scenario.arm, scenario.elbow))
+    return lambda: _kernel.run(args)
+
+
 PLAIN_PYTHON_RUN = textwrap.dedent("""
     import statistics, time
     from twolink_lib import paper_scenario, simulate
@@ -265,10 +278,12 @@ def bench_engines() -> None:
 
     tight = simulate(scenario, engine="reference", rtol=1e-12, atol=1e-12).q
     fast_error = float(np.abs(simulate(scenario).q - tight).max())
+    fixed_error = float(np.abs(simulate(scenario, substeps=8).q - tight).max())
     paper_error = float(np.abs(paper_style_loop(scenario) - tight).max())
     print("    max |q - q_tight| (tight: reference engine, rtol = atol = 1e-12)")
-    print(f"      fast engine (RK4, 8 substeps)  {fast_error:9.1e} rad  (goal <= {GOAL_ACCURACY:.0e})  "
-          f"{verdict('accuracy', fast_error <= GOAL_ACCURACY)}")
+    print(f"      fast engine (Dormand-Prince, tolerance 1e-7) {fast_error:9.1e} rad  (goal <= {GOAL_ACCURACY:.0e}, "
+          f"and <= the fixed steps') {verdict('accuracy', fast_error <= min(GOAL_ACCURACY, fixed_error))}")
+    print(f"      fixed RK4, 8 substeps (before issue 16)      {fixed_error:9.1e} rad")
     print(f"      paper-style loop (RK45 default tolerances) {paper_error:9.1e} rad  (for information)")
 
     with tempfile.TemporaryDirectory() as folder:
@@ -276,13 +291,22 @@ def bench_engines() -> None:
         if run_c is None:
             print("    C loop: skipped, gcc not found")
         else:
-            c_difference = float(np.abs(run_c() - simulate(scenario).q).max())
+            c_difference = float(np.abs(run_c() - simulate(scenario, substeps=8).q).max())
             c_time, kernel_time, whole_time = median_times(
-                [run_c, compiled_kernel(scenario), lambda: simulate(scenario)], repeats=31)
+                [run_c, compiled_kernel(scenario), lambda: simulate(scenario, substeps=8)], repeats=31)
             print(f"    same RK4 loop in C (gcc -O2)     {1e3 * c_time:9.2f} ms; max |q_C - q_fast| = "
                   f"{c_difference:.1e} rad")
             print(f"      numba kernel alone {1e3 * kernel_time:.2f} ms = {kernel_time / c_time:.2f}x the C loop; "
-                  f"the whole simulate() call (reference, metrics) = {whole_time / c_time:.2f}x")
+                  f"the whole simulate(substeps=8) call (reference, metrics) = {whole_time / c_time:.2f}x")
+    fixed_kernel, new_kernel, fixed_whole, new_whole = median_times(
+        [compiled_kernel(scenario), adaptive_kernel(scenario), lambda: simulate(scenario, substeps=8),
+         lambda: simulate(scenario)], repeats=41)
+    kernel_ratio, whole_ratio = fixed_kernel / new_kernel, fixed_whole / new_whole
+    print(f"    error-controlled steps vs fixed 8 RK4 substeps: kernel {1e3 * new_kernel:.3f} ms vs "
+          f"{1e3 * fixed_kernel:.3f} ms = {kernel_ratio:.2f}x  (goal >= {GOAL_VS_FIXED:.0f}x)  "
+          f"{verdict('kernel vs fixed steps', kernel_ratio >= GOAL_VS_FIXED)}")
+    print(f"      whole simulate() {1e3 * new_whole:.3f} ms vs {1e3 * fixed_whole:.3f} ms = {whole_ratio:.2f}x  "
+          f"(goal >= {GOAL_VS_FIXED:.0f}x)  {verdict('simulate vs fixed steps', whole_ratio >= GOAL_VS_FIXED)}")
     python_time = plain_python_time()
     print(f"    kernel as plain Python (NUMBA_DISABLE_JIT=1) {1e3 * python_time:7.0f} ms: "
           f"{paper_time / python_time:.1f}x faster than the paper-style loop, "
@@ -298,10 +322,12 @@ def bench_batch() -> None:
     gains = {"kp": np.repeat(kp.reshape(-1, 1), 2, axis=1), "ki": np.repeat(ki.reshape(-1, 1), 2, axis=1),
              "kd": np.column_stack([kd1.ravel(), np.full(kd1.size, 0.1)])}
     simulate_batch(scenario, **{name: value[:2] for name, value in gains.items()})   # load the compile cache
-    batch_time, = median_times([lambda: simulate_batch(scenario, **gains)], repeats=3)
+    batch_time, fixed_time = median_times([lambda: simulate_batch(scenario, **gains),
+                                           lambda: simulate_batch(scenario, **gains, substeps=8)], repeats=5)
     print(f"(b) 1,000 gain sets through simulate_batch (paper scenario, {os.cpu_count()} cores)")
-    print(f"    {batch_time:.2f} s, {batch_time:.2f} ms per set  (goal <= {GOAL_BATCH:.0f} s)  "
+    print(f"    {batch_time:.3f} s, {batch_time:.3f} ms per set  (goal <= {GOAL_BATCH:.2f} s)  "
           f"{verdict('batch', batch_time <= GOAL_BATCH)}")
+    print(f"    fixed 8 RK4 substeps (before issue 16) {fixed_time:.3f} s: {fixed_time / batch_time:.2f}x slower")
 
 
 def bench_dashboard_update() -> None:

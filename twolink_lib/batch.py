@@ -4,9 +4,10 @@ This module owns :func:`simulate_batch`, which runs one scenario with N
 different PID gain sets and returns the metrics of every run as arrays
 (:class:`BatchMetrics`).
 
-Each run is exactly the fast engine's run: the compiled loop of
+Each run is exactly the fast engine's run, bit for bit: the compiled loop of
 ``twolink_lib._kernel`` (same PID law with saturation and every
-:class:`~twolink_lib.pid.PIDOptions`, same RK4 substeps) is called once per
+:class:`~twolink_lib.pid.PIDOptions`, same error-controlled steps or RK4
+substeps) is called once per
 gain set, the sets spread over the CPU cores by numba's ``prange``. Reusing
 that one loop keeps a single source of truth for the control law and the
 integrator, so a batch agrees with single :func:`~twolink_lib.closed_loop.simulate`
@@ -102,8 +103,9 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int | None = Non
         Gain sets, one row per run and one column per joint, finite and >= 0
         (N m/rad, N m/(rad s), N m s/rad). A single pair ``(g1, g2)`` is used
         for every run, so a sweep over Kp and Kd can keep Ki fixed.
-    substeps : int
-        RK4 steps per control interval, as in ``simulate(..., engine="fast")``.
+    substeps, tolerance : optional
+        As in ``simulate(..., engine="fast")``: fixed RK4 steps per control
+        interval, or (the default) error-controlled steps with ``tolerance``.
     memory_budget : int
         Bytes the call may use for the runs it simulates at once (default
         :data:`MEMORY_BUDGET`, 1 GiB). The sets run in chunks that fit; if a

@@ -4,9 +4,14 @@ This module owns :func:`simulate`, :class:`SimulationResult` and
 :class:`SimulationError`: the discrete control loop of the paper's flowchart
 with two ways of integrating the arm between samples:
 
-* ``engine="fast"`` (the default): fixed-step RK4 with substeps in plain float
-  maths, compiled by numba (the loop itself lives in ``_kernel.py``;
-  ``NUMBA_DISABLE_JIT=1`` runs the very same code as plain Python);
+* ``engine="fast"`` (the default): plain float maths compiled by numba (the
+  loop itself lives in ``_kernel.py``; ``NUMBA_DISABLE_JIT=1`` runs the very
+  same code as plain Python). By default each control interval is crossed in
+  error-controlled Dormand-Prince 5(4) steps that end exactly at ``t_{k+1}``
+  (local error ``tolerance``, default 1e-7): within 1e-6 rad of a tight
+  reference at every dt from 1 ms to 50 ms on regular runs, one step per
+  interval on the smooth part of the paper scenario. ``substeps=N`` asks for
+  the older fixed-step RK4 with N steps per interval;
 * ``engine="reference"``: scipy's ``solve_ivp`` over each control interval,
   the paper's method, with the tolerances exposed, written out here.
 
@@ -16,9 +21,10 @@ constant over ``[t_k, t_{k+1}]``.
 
 Neither engine hangs or cries wolf:
 
-* when the fast engine blows up, the arm's fastest mode ``|lambda|`` (the
+* when the fast engine blows up (or its adaptive steps run out of their
+  budget), the arm's fastest mode ``|lambda|`` (the
   linearised equations at the last sane state) tells a stiff arm from an
-  unstable loop: if ``h |lambda|`` (``h = dt / substeps``) exceeds RK4's
+  unstable loop: if ``h |lambda|`` (``h = dt / substeps``, 8 for the adaptive steps) exceeds RK4's
   stability bound of about 2.8, the run is tried again with enough substeps,
   and the error says whether that finished or whether the reference engine
   with an implicit method is the way;
@@ -26,7 +32,8 @@ Neither engine hangs or cries wolf:
   equations of motion with a :class:`SimulationError` that says whether the
   arm is stiff (and then to use ``method="Radau"`` or ``"BDF"``);
 * a run that saturates heavily is run a second time with twice the substeps
-  (or, for the reference engine, with the fast engine) and flagged
+  or a 100 times tighter tolerance (or, for the reference engine, with the
+  fast engine) and flagged
   ``reproducible=False`` when the two disagree: its metrics then depend on
   the integrator's round-off, as chaotic runs do.
 """
@@ -164,13 +171,25 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int | None =
     ----------
     scenario : Scenario
     engine : {"fast", "reference"}
-        ``"fast"``: compiled RK4 with ``substeps`` steps per control interval
-        (8 keeps it within 2e-7 rad of a tight reference on the paper scenario;
-        4 gives 3e-6 rad, the error coming from the violent start).
+        ``"fast"``: the compiled loop, with error-controlled steps unless
+        ``substeps`` is given. What it guarantees: on regular runs (stable
+        gains, at most a few saturated samples) the joint angles stay within
+        1e-6 rad of the reference engine at rtol = atol = 1e-12 at every dt
+        from 1 ms to 50 ms (measured: 1e-8 rad or better); a run saturated
+        23 % of the time stays within 3e-7 rad. Not guaranteed: stiff arms
+        (it stops and says so, or finishes slowly) and chaotic, heavily
+        saturated runs (see :attr:`SimulationResult.reproducible`).
         ``"reference"``: ``scipy.integrate.solve_ivp`` per interval with
         ``method``, ``rtol`` and ``atol``.
-    substeps : int
-        RK4 steps per control interval (fast engine), from 1 to :data:`MAX_SUBSTEPS`.
+    substeps : int, optional
+        Fast engine: fixed RK4 steps per control interval, from 1 to
+        :data:`MAX_SUBSTEPS` (the engine before issue 16; 8 keep the paper
+        scenario within 2e-7 rad, but give 4e-5 rad at dt = 50 ms). None,
+        the default: error-controlled steps.
+    tolerance : float, optional
+        Fast engine without ``substeps``: the local error bound per step,
+        relative to ``1 + |x_i|`` for each state component, from
+        :data:`MIN_TOLERANCE` to 0.01 (default :data:`DEFAULT_TOLERANCE`, 1e-7).
     method, rtol, atol
         Passed to ``solve_ivp`` (reference engine). For a stiff arm (heavy
         damping on a light link) use the implicit ``"Radau"`` or ``"BDF"``.
