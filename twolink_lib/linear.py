@@ -23,14 +23,14 @@ simulation of :mod:`twolink_lib.closed_loop`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import control as ct
 import numpy as np
 
-from ._validation import joint_gains, positive_number, real_array, real_number
+from ._validation import joint_gains, positive_number, real_array
 from .arm import ArmParams
 from .dynamics import damping_matrix, mass_matrix
+from .joint import PAPER_MOTOR, DCMotor, actuator_pair
 
 __all__ = ["DCMotor", "PAPER_MOTOR", "motor_system", "motor_state_space",
            "gravity_gradient", "linearize", "arm_state_space",
@@ -41,62 +41,7 @@ __all__ = ["DCMotor", "PAPER_MOTOR", "motor_system", "motor_state_space",
 GAIN_TERMS = ("kp", "ki", "kd")
 
 
-# --- the paper's DC motor ---------------------------------------------------------------
-
-@dataclass(frozen=True)
-class DCMotor:
-    """A permanent-magnet DC motor; defaults are the paper's Part I values (SI units).
-
-    ``J dw/dt = -b w + Kt i`` (the shaft) and ``L di/dt = -R i - Kb w + V``
-    (the armature circuit), speed ``w`` in rad/s, current ``i`` in A,
-    voltage ``V`` in V.
-
-    Parameters
-    ----------
-    J : float
-        Rotor inertia in kg m^2, > 0.
-    b : float
-        Viscous friction in N m s/rad, >= 0.
-    Kt : float
-        Torque constant in N m/A, > 0.
-    Kb : float
-        Back-EMF constant in V s/rad, > 0 (equal to Kt in SI units for an ideal motor).
-    R : float
-        Armature resistance in ohm, > 0.
-    L : float
-        Armature inductance in H, > 0.
-
-    Examples
-    --------
-    >>> PAPER_MOTOR
-    DCMotor(J=0.0026, b=0.01, Kt=0.66, Kb=0.66, R=2.62, L=0.05)
-    >>> DCMotor(R=0)
-    Traceback (most recent call last):
-    ...
-    ValueError: DCMotor.R = 0 is not allowed: it must be a finite number > 0 (ohm).
-    """
-
-    J: float = 0.0026
-    b: float = 0.01
-    Kt: float = 0.66
-    Kb: float = 0.66
-    R: float = 2.62
-    L: float = 0.05
-
-    def __post_init__(self) -> None:
-        units = {"J": "kg m^2", "Kt": "N m/A", "Kb": "V s/rad", "R": "ohm", "L": "H"}
-        for name, unit in units.items():
-            value = positive_number(f"DCMotor.{name}", getattr(self, name), allowed=f"a finite number > 0 ({unit})")
-            object.__setattr__(self, name, value)
-        b = real_number("DCMotor.b", self.b, allowed="a finite number >= 0 (N m s/rad)")
-        if b < 0:
-            raise ValueError(f"DCMotor.b = {self.b!r} is not allowed: it must be a finite number >= 0 (N m s/rad).")
-        object.__setattr__(self, "b", b)
-
-
-#: The paper's motor (Part I of the paper), driven there by a 24 V step for 0.5 s.
-PAPER_MOTOR = DCMotor()
-
+# --- the paper's DC motor (defined in joint.py, with the actuator it drives) -------------
 
 def _motor(motor) -> DCMotor:
     if not isinstance(motor, DCMotor):
@@ -216,7 +161,7 @@ def gravity_gradient(q, arm: ArmParams) -> np.ndarray:
     return -np.array([[k1 * s1 + k2 * s12, k2 * s12], [k2 * s12, k2 * s12]])
 
 
-def linearize(arm: ArmParams, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def linearize(arm: ArmParams, q, actuator=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The arm's equations of motion linearised about the pose ``q`` at rest.
 
     Held at rest by the torque ``tau0 = g(q0)``, a small deviation
@@ -229,11 +174,18 @@ def linearize(arm: ArmParams, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     and drops out; so does the change of ``M`` with the pose, because the arm
     does not accelerate at the equilibrium.
 
+    With ``actuator`` (a :class:`~twolink_lib.joint.Actuator` for both
+    joints or a pair), each joint's motor behind its gearbox adds its
+    reflected inertia and friction: ``M0 + diag(N**2 J_m)`` and
+    ``B + diag(N**2 b_m)`` (lesson 08).
+
     Parameters
     ----------
     arm : ArmParams
     q : array_like, shape (2,)
         The pose at rest, in rad.
+    actuator : Actuator or (Actuator, Actuator), optional
+        ``None`` (the default) for the ideal joints of lessons 05 and 07.
 
     Returns
     -------
@@ -251,14 +203,26 @@ def linearize(arm: ArmParams, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     >>> np.round(M0, 6), np.diag(B), np.round(np.diag(G0), 4)
     (array([[0.083333, 0.026042],
            [0.026042, 0.010417]]), array([0.1, 0.1]), array([-2.4525, -0.6131]))
+
+    The paper's motor behind a 2:1 gearbox doubles the elbow's inertia:
+
+    >>> from twolink_lib.joint import Actuator
+    >>> M0, B, _ = linearize(PAPER_ARM, [np.pi / 2, 0.0], Actuator(gear_ratio=2.0))
+    >>> np.round(np.diag(M0), 6), np.diag(B)
+    (array([0.093733, 0.020817]), array([0.14, 0.14]))
     """
     arm, pose = _arm(arm), _pose(q)
-    return mass_matrix(pose, arm), damping_matrix(arm), gravity_gradient(pose, arm)
+    M0, B, G0 = mass_matrix(pose, arm), damping_matrix(arm), gravity_gradient(pose, arm)
+    actuators = actuator_pair("actuator", actuator)
+    if actuators is not None:
+        M0 = M0 + np.diag([a.reflected_inertia for a in actuators])
+        B = B + np.diag([a.reflected_damping for a in actuators])
+    return M0, B, G0
 
 
-def _continuous_matrices(arm, q):
+def _continuous_matrices(arm, q, actuator=None):
     """``(A, B)`` of the linearised arm, states ``[dq1, dq2, dq1_dot, dq2_dot]``, torques in."""
-    M0, B, G0 = linearize(arm, q)
+    M0, B, G0 = linearize(arm, q, actuator)
     Minv = np.linalg.inv(M0)
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Minv @ G0, -Minv @ B]])
     return A, np.vstack([np.zeros((2, 2)), Minv])
@@ -268,7 +232,7 @@ _OUTPUT = np.hstack([np.eye(2), np.zeros((2, 2))])
 _STATES = ["theta1", "theta2", "dtheta1", "dtheta2"]
 
 
-def arm_state_space(arm: ArmParams, q) -> ct.StateSpace:
+def arm_state_space(arm: ArmParams, q, actuator=None) -> ct.StateSpace:
     """The linearised arm at the pose ``q`` as a continuous state-space system.
 
     ``dx/dt = A x + B u`` and ``y = C x`` with ``x`` the deviation of the
@@ -277,13 +241,16 @@ def arm_state_space(arm: ArmParams, q) -> ct.StateSpace:
 
         A = [[0, I], [-M0^-1 G0, -M0^-1 B]],  B = [[0], [M0^-1]],  C = [I, 0],  D = 0
 
-    (:func:`linearize` gives ``M0``, ``B`` and ``G0``.)
+    (:func:`linearize` gives ``M0``, ``B`` and ``G0``, with the actuators'
+    reflected inertia and friction when ``actuator`` is given.)
 
     Parameters
     ----------
     arm : ArmParams
     q : array_like, shape (2,)
         The pose at rest, in rad.
+    actuator : Actuator or (Actuator, Actuator), optional
+        As for :func:`linearize`.
 
     Returns
     -------
@@ -299,7 +266,7 @@ def arm_state_space(arm: ArmParams, q) -> ct.StateSpace:
     >>> print(np.round(np.sort(P.poles().real), 2))
     [-52.24  -5.94   3.94   4.86]
     """
-    A, B = _continuous_matrices(arm, q)
+    A, B = _continuous_matrices(arm, q, actuator)
     return ct.ss(A, B, _OUTPUT, np.zeros((2, 2)), inputs=["tau1", "tau2"], outputs=["theta1", "theta2"],
                  states=_STATES, name="arm")
 
@@ -324,13 +291,13 @@ def _expm(matrix: np.ndarray) -> np.ndarray:
     return result
 
 
-def _discrete_matrices(arm, q, dt):
+def _discrete_matrices(arm, q, dt, actuator=None):
     """``(Ad, Bd)``: the linearised arm under a zero-order hold over ``dt``.
 
     One matrix exponential, ``exp([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]``:
     what ``control.sample_system(..., method="zoh")`` computes.
     """
-    A, B = _continuous_matrices(arm, q)
+    A, B = _continuous_matrices(arm, q, actuator)
     block = np.zeros((6, 6))
     block[:4, :4], block[:4, 4:] = A, B
     phi = _expm(block * dt)
@@ -396,7 +363,7 @@ def pid_controller(kp: float, ki: float, kd: float, dt: float, name: str = "pid"
     return ct.ss(*_controller_matrices(kp, ki, kd, dt), dt, inputs="e", outputs="u", name=name)
 
 
-def closed_loop(arm: ArmParams, q, kp, ki, kd, dt: float) -> ct.StateSpace:
+def closed_loop(arm: ArmParams, q, kp, ki, kd, dt: float, actuator=None) -> ct.StateSpace:
     """The sampled closed loop: the paper's PID on each joint of the arm linearised at ``q``.
 
     The plant is :func:`arm_state_space` under a zero-order hold
@@ -421,6 +388,9 @@ def closed_loop(arm: ArmParams, q, kp, ki, kd, dt: float) -> ct.StateSpace:
         Gains per joint (one number for both), finite and >= 0.
     dt : float
         Sample time in s, > 0.
+    actuator : Actuator or (Actuator, Actuator), optional
+        Motors behind gearboxes: their reflected inertia and friction join
+        the arm's (:func:`linearize`); the default ``None`` is the ideal joint.
 
     Returns
     -------
@@ -440,7 +410,7 @@ def closed_loop(arm: ArmParams, q, kp, ki, kd, dt: float) -> ct.StateSpace:
     arm, pose = _arm(arm), _pose(q)
     kp, ki, kd = _gains(kp, ki, kd)
     dt = positive_number("dt", dt, allowed="a finite number > 0 (seconds)")
-    plant = ct.sample_system(arm_state_space(arm, pose), dt, method="zoh")
+    plant = ct.sample_system(arm_state_space(arm, pose, actuator), dt, method="zoh")
     controllers = [pid_controller(kp[j], ki[j], kd[j], dt, name=f"pid{j + 1}") for j in range(2)]
     loop = ct.feedback(plant * ct.append(*controllers), np.eye(2))
     controller_states = [f"pid{j + 1}.{kind}" for j in range(2) for kind, gain in (("E", ki[j]), ("e_prev", kd[j]))
@@ -504,15 +474,15 @@ def spectral_radius(system) -> float:
     return float(np.abs(poles).max()) if poles.size else 0.0
 
 
-def loop_spectral_radius(arm: ArmParams, q, kp, ki, kd, dt: float) -> float:
-    """``spectral_radius(closed_loop(arm, q, kp, ki, kd, dt))``, computed in plain numpy.
+def loop_spectral_radius(arm: ArmParams, q, kp, ki, kd, dt: float, actuator=None) -> float:
+    """``spectral_radius(closed_loop(arm, q, kp, ki, kd, dt, actuator))``, computed in plain numpy.
 
     The same loop, the same states, about thirty times faster than building
     the python-control system: for sweeps along a path or over gains.
 
     Parameters
     ----------
-    arm, q, kp, ki, kd, dt
+    arm, q, kp, ki, kd, dt, actuator
         As for :func:`closed_loop`.
 
     Returns
@@ -532,11 +502,11 @@ def loop_spectral_radius(arm: ArmParams, q, kp, ki, kd, dt: float) -> float:
     arm, pose = _arm(arm), _pose(q)
     kp, ki, kd = _gains(kp, ki, kd)
     dt = positive_number("dt", dt, allowed="a finite number > 0 (seconds)")
-    return _radius(_loop_matrix(*_discrete_matrices(arm, pose, dt), kp, ki, kd, dt))
+    return _radius(_loop_matrix(*_discrete_matrices(arm, pose, dt, actuator), kp, ki, kd, dt))
 
 
 def stability_limit(arm: ArmParams, q, kp, ki, kd, dt: float, joint: int, term: str, *,
-                    maximum: float = 1e4, rtol: float = 1e-6) -> float:
+                    maximum: float = 1e4, rtol: float = 1e-6, actuator=None) -> float:
     """The largest value of one gain that keeps the sampled loop stable, the other five fixed.
 
     The gain ``term`` of joint ``joint`` is scanned on 0 and 200 values
@@ -566,6 +536,8 @@ def stability_limit(arm: ArmParams, q, kp, ki, kd, dt: float, joint: int, term: 
         The largest value tried, > 0.
     rtol : float
         Relative tolerance of the bisection, > 0.
+    actuator : Actuator or (Actuator, Actuator), optional
+        As for :func:`closed_loop`: the limit of a joint behind a geared motor.
 
     Returns
     -------
@@ -585,6 +557,15 @@ def stability_limit(arm: ArmParams, q, kp, ki, kd, dt: float, joint: int, term: 
     >>> limit2 = stability_limit(PAPER_ARM, start, 20, 40, (2, 0.1), 0.01, joint=1, term="kd")
     >>> print(f"Kd1 < {limit1:.3f}, Kd2 < {limit2:.3f} N m s/rad")
     Kd1 < 2.638, Kd2 < 0.185 N m s/rad
+
+    Behind the paper's motor and a 2:1 gearbox the stretched elbow's effective inertia
+    ``M22 - M12**2 / M11`` grows about sixfold (0.0023 to 0.0136 kg m^2), and so does its D limit:
+
+    >>> from twolink_lib.joint import Actuator
+    >>> geared = stability_limit(PAPER_ARM, start, 20, 40, (2, 0.1), 0.01, joint=1, term="kd",
+    ...                          actuator=Actuator(gear_ratio=2.0))
+    >>> print(f"Kd2 < {geared:.3f} N m s/rad")
+    Kd2 < 2.541 N m s/rad
     """
     arm, pose = _arm(arm), _pose(q)
     gains = dict(zip(GAIN_TERMS, _gains(kp, ki, kd)))
@@ -595,7 +576,7 @@ def stability_limit(arm: ArmParams, q, kp, ki, kd, dt: float, joint: int, term: 
         raise ValueError(f"term = {term!r} is not allowed: use 'kp', 'ki' or 'kd'.")
     maximum = positive_number("maximum", maximum)
     rtol = positive_number("rtol", rtol)
-    Ad, Bd = _discrete_matrices(arm, pose, dt)
+    Ad, Bd = _discrete_matrices(arm, pose, dt, actuator)
 
     def matrix(value):
         trial = {name: array.copy() for name, array in gains.items()}
