@@ -36,15 +36,12 @@ def _same_number(expected, received) -> bool:
     return value is not None and math.isclose(value, expected, rel_tol=1e-9, abs_tol=1e-15)
 
 
-def _number_shape(answer) -> str:
-    if answer is None:
-        return "your function returned None: it is missing its `return` statement."
-    if _number(answer) is None:
-        return "return one number, the inertia about the joint axis in kg m^2."
-    return ""
-
-
-def _shape_problem(describe):
+def _shape_problem(read, wanted: str):
+    """An ``explain`` for the engine: the first answer that ``read`` cannot read, and what to return."""
+    def describe(answer) -> str:
+        if answer is None:
+            return "your function returned None: it is missing its `return` statement."
+        return wanted if read(answer) is None else ""
     return lambda cases, answers: next((text for text in map(describe, answers) if text), "")
 
 
@@ -95,7 +92,7 @@ def check_inertia_about_joint(func) -> CheckResult:
          lambda m, r, i: m * r * r),
     ]
     return check_answers("inertia_about_joint", func, cases, _about_joint, [Mistake(*m) for m in mistakes],
-                         same=_same_number, explain=_shape_problem(_number_shape),
+                         same=_same_number, explain=_shape_problem(_number, "return one number, the inertia about the joint axis in kg m^2."),
                          verified="Checked I_joint = I_cm + m r^2 on 7 links (Table 1's, the paper's Gazebo URDF's, "
                                   "uneven ones, one balanced on its joint), to 1e-9 (relative).",
                          unknown="compute it by hand for Table 1's link: 0.5 * 0.25**2 / 12 + 0.5 * 0.125**2 = "
@@ -121,14 +118,6 @@ def _pair(answer):
 def _same_pair(expected, received) -> bool:
     pair = _pair(received)
     return pair is not None and all(math.isclose(r, e, rel_tol=1e-9, abs_tol=1e-12) for e, r in zip(expected, pair))
-
-
-def _pair_shape(answer) -> str:
-    if answer is None:
-        return "your function returned None: it is missing its `return` statement."
-    if _pair(answer) is None:
-        return "return two numbers, (command, i_term): the torque in N m and the new I term in N m."
-    return ""
 
 
 def _no_clamp(error, error_rate, i_term, p, i, d, dt, i_clamp):
@@ -196,7 +185,7 @@ def check_ros_pid_step(func) -> CheckResult:
          "command from the new I term.", _old_i_term),
     ]
     return check_answers("ros_pid_step", func, cases, _ros_step, [Mistake(*m) for m in mistakes],
-                         same=_same_pair, explain=_shape_problem(_pair_shape),
+                         same=_same_pair, explain=_shape_problem(_pair, "return two numbers, (command, i_term): the torque and the new I term in N m."),
                          verified="Checked (command, i_term) on 8 inputs (the paper's Gazebo gains p = 100, i = 15, "
                                   "d = 20 and the course's, 3 at the I clamp), to 1e-9 (relative).",
                          unknown="work one input by hand: i_term = clip(i_term + i * error * dt, -i_clamp, i_clamp), "
