@@ -502,7 +502,8 @@ def test_matlab_checks_accept_right_translations():
 FUNCTION_CHECKS = [check_potential_energy, check_kinetic_energy, check_mass_matrix, check_forward_kinematics,
                    check_inverse_kinematics, check_state_derivative, check_pid_step, check_control_loop,
                    check_matlab_state_split, check_matlab_column, check_matlab_acceleration,
-                   check_matlab_final_state, check_linearization, check_loop_stability]
+                   check_matlab_final_state, check_linearization, check_loop_stability,
+                   checks.check_gravity_feedforward, checks.check_computed_torque_gains, checks.check_computed_torque]
 
 
 def placeholder(*args):
@@ -673,3 +674,80 @@ def test_the_stability_check_names_each_slip(wrong, hint, capsys):
     assert check_loop_stability(loop_spectral_radius).passed
     capsys.readouterr()
     assert_rejected(check_loop_stability(wrong), hint, capsys)
+
+
+# --- 09 -----------------------------------------------------------------------------------
+
+def feedforward(arm, q, q_d, pid_torque, limit):
+    return np.clip(pid_torque + gravity_vector(q_d, arm), -limit, limit)
+
+
+def test_the_feedforward_check_accepts_right_answers(capsys):
+    assert_accepted(checks.check_gravity_feedforward(feedforward))
+    assert_accepted(checks.check_gravity_feedforward(
+        lambda arm, q, q_d, u, limit: [min(max(u[j] + gravity_vector(q_d, arm)[j], -limit), limit) for j in range(2)]))
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda arm, q, q_d, u, limit: np.clip(u + gravity_vector(q, arm), -limit, limit), "that of the measured pose q"),
+    (lambda arm, q, q_d, u, limit: np.clip(u - gravity_vector(q_d, arm), -limit, limit), "has the wrong sign"),
+    (lambda arm, q, q_d, u, limit: np.clip(u, -limit, limit) + gravity_vector(q_d, arm), "clipped before"),
+    (lambda arm, q, q_d, u, limit: u + gravity_vector(q_d, arm), "the total is not clipped"),
+    (lambda arm, q, q_d, u, limit: np.clip(u + gravity_vector(q_d, dataclasses.replace(arm, g=9.81)), -limit, limit),
+     "written as the number 9.81"),
+])
+def test_the_feedforward_check_names_each_slip(wrong, hint, capsys):
+    assert_rejected(checks.check_gravity_feedforward(wrong), hint, capsys)
+
+
+def gains(wn, zeta, p):
+    kd = 2 * zeta * wn + p
+    kp = wn**2 + 2 * zeta * wn * p
+    return kp, p * wn**2, kd
+
+
+def test_the_gains_check_accepts_right_answers(capsys):
+    assert_accepted(checks.check_computed_torque_gains(gains))
+    # From the polynomial itself, as a student checking with numpy would.
+    assert_accepted(checks.check_computed_torque_gains(
+        lambda wn, zeta, p: tuple(np.polymul([1, p], [1, 2 * zeta * wn, wn**2])[[2, 3, 1]])))
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda wn, zeta, p: (wn**2, p * wn**2, 2 * zeta * wn), "the pole p is missing"),
+    (lambda wn, zeta, p: (gains(wn, zeta, p)[0], p * wn, gains(wn, zeta, p)[2]), "Ki is p wn"),
+    (lambda wn, zeta, p: (wn**2 + zeta * wn * p, p * wn**2, zeta * wn + p), "lacks its 2"),
+    (lambda wn, zeta, p: gains(wn, zeta, p)[::-1], "in another order"),
+    (lambda wn, zeta, p: (wn, zeta, p), "gave a wrong answer"),
+])
+def test_the_gains_check_names_each_slip(wrong, hint, capsys):
+    assert_rejected(checks.check_computed_torque_gains(wrong), hint, capsys)
+
+
+def law(arm, q, dq, ddq_d, v, *, mass=True, on_v=True, coriolis=True, gravity=True, damping=True):
+    M = mass_matrix(q, arm)
+    inertial = (M @ (ddq_d + v) if on_v else M @ ddq_d + v) if mass else ddq_d + v
+    return (inertial + (coriolis_matrix(q, dq, arm) @ dq if coriolis else 0.0)
+            + (gravity_vector(q, arm) if gravity else 0.0) + (damping_matrix(arm) @ dq if damping else 0.0))
+
+
+def test_the_computed_torque_check_accepts_right_answers(capsys):
+    assert_accepted(checks.check_computed_torque(law))
+    # Written out with a solve, the way the lesson's reader might: tau such that M^-1 (tau - h) = ddq_d + v.
+    assert_accepted(checks.check_computed_torque(
+        lambda arm, q, dq, a, v: np.linalg.solve(np.linalg.inv(mass_matrix(q, arm)), a + v)
+        + coriolis_matrix(q, dq, arm) @ dq + gravity_vector(q, arm) + np.array([arm.b1, arm.b2]) * dq))
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda *args: law(*args, on_v=False), "multiplies only the reference acceleration"),
+    (lambda *args: law(*args, mass=False), "M(q) is missing"),
+    (lambda *args: law(*args, coriolis=False), "C(q, dq) @ dq is missing"),
+    (lambda *args: law(*args, gravity=False), "g(q) is missing"),
+    (lambda *args: law(*args, damping=False), "B dq is missing"),
+    (lambda arm, q, dq, a, v: law(arm, q, dq, a, v) - coriolis_matrix(q, dq, arm) @ dq
+     + coriolis_matrix(q, dq, arm).T @ dq, "C is transposed"),
+    (lambda arm, q, dq, a, v: law(arm, q, dq, a, -v), "v is subtracted"),
+])
+def test_the_computed_torque_check_names_each_slip(wrong, hint, capsys):
+    assert_rejected(checks.check_computed_torque(wrong), hint, capsys)
