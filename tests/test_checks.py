@@ -504,6 +504,7 @@ FUNCTION_CHECKS = [check_potential_energy, check_kinetic_energy, check_mass_matr
                    check_matlab_state_split, check_matlab_column, check_matlab_acceleration,
                    check_matlab_final_state, check_linearization, check_loop_stability,
                    checks.check_gravity_feedforward, checks.check_computed_torque_gains, checks.check_computed_torque]
+FUNCTION_CHECKS += [checks.check_torque_limits, checks.check_quantise]   # lesson 08's: test_lesson08_checks.py
 
 
 def placeholder(*args):

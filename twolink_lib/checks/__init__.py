@@ -42,6 +42,7 @@ from .lesson04 import check_control_loop, check_pid_step
 from .lesson05 import check_tuning
 from .lesson06 import check_matlab_acceleration, check_matlab_column, check_matlab_final_state, check_matlab_state_split
 from .lesson07 import check_linearization, check_loop_stability
+from .lesson08 import check_quantise, check_torque_limits
 from .lesson09 import check_computed_torque, check_computed_torque_gains, check_gravity_feedforward
 from .lesson10 import check_inertia_about_joint, check_ros_pid_step
 
@@ -54,3 +55,4 @@ __all__ = ["CheckResult", "PASSED", "FAILED", "NOT_ATTEMPTED",
            "check_matlab_final_state", "check_linearization", "check_loop_stability"]
 __all__ += ["check_inertia_about_joint", "check_ros_pid_step"]
 __all__ += ["check_gravity_feedforward", "check_computed_torque_gains", "check_computed_torque"]
+__all__ += ["check_torque_limits", "check_quantise"]

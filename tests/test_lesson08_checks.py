@@ -1,0 +1,74 @@
+"""Exercise 08's checks accept right answers written as a student would, and name each usual slip.
+
+The wrong answers are written out here the way a student writes them, not
+taken from the mistakes the checks compute, so a diagnosis that drifts from
+real student code fails here (as in test_checks.py, which lists the checks).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from twolink_lib.checks import FAILED, PASSED, check_quantise, check_torque_limits
+
+
+def accepted(result):
+    assert result.status == PASSED and result.score == 1.0, result.message
+
+
+def rejected(result, hint):
+    assert result.status == FAILED, result.message
+    assert hint in " ".join(result.message.split()), result.message
+
+
+def limits(motor, N, V, dq):
+    w_m = N * dq                                   # the motor turns N times faster
+    i_max, i_min = (V - motor.Kb * w_m) / motor.R, (-V - motor.Kb * w_m) / motor.R
+    return N * motor.Kt * i_min, N * motor.Kt * i_max
+
+
+def test_the_torque_limits_check_accepts_right_answers():
+    accepted(check_torque_limits(limits))
+    accepted(check_torque_limits(lambda m, N, V, dq: np.array(limits(m, N, V, dq))))
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda m, N, V, dq: (N * m.Kt * (-V - m.Kb * dq) / m.R, N * m.Kt * (V - m.Kb * dq) / m.R),
+     "the back-EMF lacks the gear ratio"),
+    (lambda m, N, V, dq: (m.Kt * (-V - m.Kb * N * dq) / m.R, m.Kt * (V - m.Kb * N * dq) / m.R),
+     "the torque lacks the gear ratio"),
+    (lambda m, N, V, dq: (m.Kt * (-V - m.Kb * dq) / m.R, m.Kt * (V - m.Kb * dq) / m.R),
+     "the gear ratio is missing in both places"),
+    (lambda m, N, V, dq: (N * m.Kt * (-V - m.Kb * dq / N) / m.R, N * m.Kt * (V - m.Kb * dq / N) / m.R),
+     "the motor speed was taken as dq / N"),
+    (lambda m, N, V, dq: (-N * m.Kt * V / m.R, N * m.Kt * V / m.R), "there is no back-EMF"),
+    (lambda m, N, V, dq: (-limits(m, N, V, dq)[1], limits(m, N, V, dq)[1]), "tau_min = -tau_max"),
+    (lambda m, N, V, dq: limits(m, N, V, dq)[::-1], "the two limits are swapped"),
+    (lambda m, N, V, dq: limits(m, N, V, dq)[1], "return two numbers"),
+])
+def test_the_torque_limits_check_names_each_slip(wrong, hint):
+    rejected(check_torque_limits(wrong), hint)
+
+
+def quantise(angle, counts):
+    step = 2 * np.pi / counts
+    return step * np.round(np.asarray(angle) / step)
+
+
+def test_the_quantise_check_accepts_right_answers():
+    accepted(check_quantise(quantise))
+    accepted(check_quantise(lambda a, n: 2 * math.pi / n * np.floor(np.asarray(a) * n / (2 * math.pi) + 0.5)))
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda a, n: 2 * np.pi / n * np.floor(np.asarray(a) / (2 * np.pi / n)), "this is floor"),
+    (lambda a, n: 2 * np.pi / n * np.ceil(np.asarray(a) / (2 * np.pi / n)), "this is ceil"),
+    (lambda a, n: 2 * np.pi / n * np.asarray(np.asarray(a) / (2 * np.pi / n)).astype(int), "truncates towards zero"),
+    (lambda a, n: np.round(np.asarray(a) * n) / n, "not per radian"),
+    (lambda a, n: 360 / n * np.round(np.asarray(a) / (360 / n)), "not 360 / counts"),
+    (lambda a, n: np.round(np.asarray(a) / (2 * np.pi / n)), "this is the count, not the angle"),
+    (lambda a, n: None, "missing its `return` statement"),
+])
+def test_the_quantise_check_names_each_slip(wrong, hint):
+    rejected(check_quantise(wrong), hint)
