@@ -602,13 +602,20 @@ def stiff(t_final=1.0, **arm_changes):
     (replace(paper_scenario(), t_final=1.0, initial_state=(math.pi / 2, 0.0, 9999.0, 0.0)), 128),  # fast start
 ], ids=["damping-10", "start-9999-rad-s"])
 def test_a_stiff_arm_is_not_called_unstable_and_the_substeps_that_finish_are_named(scenario, retry):
+    # The fixed-step engine: the default, error-controlled one takes the steps a stiff arm needs.
     with pytest.raises(SimulationError) as caught:
-        simulate(scenario)
+        simulate(scenario, substeps=8)
     message = str(caught.value)
     assert "the gains are probably too high" not in message and "lower Kd or Kp" not in message
     assert "the arm is stiff" in message and "beyond its stability bound of about 2.8" in message
     assert f"With substeps={retry} the same run finishes" in message
     assert np.isfinite(simulate(scenario, substeps=retry).q).all()   # and it does
+
+
+def test_the_error_controlled_engine_finishes_a_heavily_damped_arm():
+    scenario = stiff(b1=10.0, b2=10.0)
+    reference = simulate(scenario, engine="reference", method="Radau", rtol=1e-10, atol=1e-10)
+    assert np.abs(simulate(scenario).q - reference.q).max() < 1e-6
 
 
 def test_a_stiff_arm_beyond_the_substep_bound_is_sent_to_an_implicit_method():

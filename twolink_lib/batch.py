@@ -32,7 +32,7 @@ from .closed_loop import _fast_options
 from .kinematics import hand_position
 from .metrics import RunMetrics, run_metrics
 from .scenario import Scenario
-from .trajectory import reference_samples
+from .trajectory import sampled_reference
 
 __all__ = ["simulate_batch", "BatchMetrics", "MEMORY_BUDGET", "MAX_SETS"]
 
@@ -150,7 +150,9 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int | None = Non
     chunk = _chunk_size(scenario.n_samples, memory_budget)
 
     t = scenario.times
-    xe_d, ye_d, q_des = reference_samples(scenario.path, t, scenario.arm, scenario.elbow)
+    # Copies of the remembered reference: a result's arrays are the caller's to change.
+    xe_d, ye_d, q_des = (array.copy() for array in
+                         sampled_reference(scenario.path, scenario.dt, scenario.n_samples, scenario.arm, scenario.elbow))
     args = _kernel.pack(scenario, q_des)
     sets = kp.shape[0]
     metrics = {field.name: np.empty(sets) for field in fields(RunMetrics)}

@@ -52,7 +52,7 @@ from .kinematics import hand_position
 from .metrics import RunMetrics, format_metrics, run_metrics
 from .pid import PID
 from .scenario import Scenario
-from .trajectory import reference_samples
+from .trajectory import sampled_reference
 
 __all__ = ["simulate", "SimulationResult", "SimulationError", "ENGINES", "MAX_SUBSTEPS", "MAX_EVALUATIONS",
            "DEFAULT_TOLERANCE", "MIN_TOLERANCE", "fastest_mode"]
@@ -234,7 +234,9 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int | None =
         rtol, atol = _check_solver_options(method, rtol, atol)
         max_evaluations = count("max_evaluations", max_evaluations, maximum=10**12)
     t = scenario.times
-    xe_d, ye_d, q_des = reference_samples(scenario.path, t, scenario.arm, scenario.elbow)
+    # Copies of the remembered reference: a result's arrays are the caller's to change.
+    xe_d, ye_d, q_des = (array.copy() for array in
+                         sampled_reference(scenario.path, scenario.dt, scenario.n_samples, scenario.arm, scenario.elbow))
     args = _kernel.pack(scenario, q_des)
     if engine == "fast":
         states, tau, failed_at, reason = _kernel.run(args, steps, tolerance)

@@ -11,6 +11,7 @@ conversion into continuous joint angles by inverse kinematics
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -21,7 +22,7 @@ from .arm import ArmParams, check_arm
 from .kinematics import UnreachableTargetError, inverse_kinematics, is_reachable, jacobian
 
 __all__ = ["LineDwellCircle", "PAPER_PATH", "PROFILES", "joint_reference", "reference_samples",
-           "joint_reference_rates"]
+           "sampled_reference", "joint_reference_rates"]
 
 #: How the hand moves along the path: ``"constant"`` (the paper's: constant speed on the
 #: line and on the circle, so the speed jumps at t = 0, at the line's end and where the
@@ -278,6 +279,41 @@ def reference_samples(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "do
             f"the reference path leaves the workspace at t = {t[first]:.4g} s, "
             f"at ({x[first]:.4g}, {y[first]:.4g}) m: {error}") from None
     return x, y, np.unwrap(np.stack([theta1, theta2], axis=-1), axis=0)
+
+
+# Runs longer than this are not remembered: 64 of them would hold gigabytes.
+_REMEMBERED_SAMPLES = 100_000
+
+
+def sampled_reference(path: LineDwellCircle, dt: float, n_samples: int, arm: ArmParams, elbow: str = "down"):
+    """:func:`reference_samples` at ``t_k = k dt``, ``k < n_samples``, remembered for the next call.
+
+    A dashboard or a sweep simulates the same path many times with other
+    gains; its inverse kinematics costs about as much as a whole compiled
+    run, so it is computed once per path, grid, arm and elbow (all frozen
+    and hashable) for the last 64 grids of up to 100,000 samples. The arrays
+    are read-only, so no caller can change what the next one gets: copy them
+    to change them.
+
+    >>> from twolink_lib import PAPER_ARM
+    >>> x_d, y_d, q_des = sampled_reference(PAPER_PATH, 0.01, 1001, PAPER_ARM)
+    >>> q_des.shape, q_des.flags.writeable
+    ((1001, 2), False)
+    """
+    if n_samples > _REMEMBERED_SAMPLES:
+        return _read_only(reference_samples(path, np.arange(n_samples) * dt, arm, elbow))
+    return _remembered_reference(path, dt, n_samples, arm, elbow)
+
+
+@functools.lru_cache(maxsize=64)
+def _remembered_reference(path, dt, n_samples, arm, elbow):
+    return _read_only(reference_samples(path, np.arange(n_samples) * dt, arm, elbow))
+
+
+def _read_only(arrays):
+    for array in arrays:
+        array.flags.writeable = False
+    return arrays
 
 
 def joint_reference_rates(path: LineDwellCircle, t, arm: ArmParams, elbow: str = "down"):
