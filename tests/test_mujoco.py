@@ -180,3 +180,18 @@ def test_paper_scenario_on_mujoco_gives_the_same_metrics():
     assert saturated.tolist() == np.flatnonzero(np.any(np.abs(ours.tau) >= scenario.torque_limit * (1 - 1e-12),
                                                        axis=1)).tolist()
     assert round(1e3 * rms, 2) == 2.76 and round(1e3 * worst, 2) == 4.70
+
+
+def test_the_paper_s_gazebo_inertia_in_mujoco_is_four_times_table_1():
+    # planar_robot.xacro's iyy = 0.0104 kg m^2 at the centre of mass, in our file, read back by MuJoCo:
+    # M22 = I2 + m2 r2^2 is 0.0182 instead of Table 1's 0.0104 at every pose.
+    gazebo_arm = dataclasses.replace(PAPER_ARM, I1=0.0104, I2=0.0104)
+    for arm, m22 in ((PAPER_ARM, 0.0104167), (gazebo_arm, 0.0182125)):
+        model, data = mujoco_arm(arm)
+        data.qpos[:] = (np.pi / 2, 0.0)
+        mujoco.mj_forward(model, data)
+        engine_mass = np.zeros((2, 2))
+        mujoco.mj_fullM(model, data, engine_mass)
+        assert engine_mass[1, 1] == pytest.approx(m22, abs=1e-7)
+        np.testing.assert_allclose(engine_mass, mass_matrix(np.array([np.pi / 2, 0.0]), arm), rtol=1e-12)
+    assert sorted(mujoco_arm(gazebo_arm)[0].body_inertia[1])[-1] == pytest.approx(4 * PAPER_ARM.I1, rel=2e-3)
