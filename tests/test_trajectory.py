@@ -131,3 +131,15 @@ def test_the_smooth_start_has_rates_and_the_papers_has_none(paper_arm):
 def test_bad_profile_settings_are_named(changes, message):
     with pytest.raises(ValueError, match=message):
         dataclasses.replace(PAPER_PATH, **changes)
+
+
+def test_at_the_stretched_start_the_smooth_elbow_reference_grows_like_t_to_the_1_5(paper_arm):
+    # Lesson 09's claim: a Cartesian quintic from the singular pose bends the elbow like t^1.5, so its
+    # reference acceleration grows like t^-0.5 towards t = 0 (unbounded), while a joint-space quintic's is bounded.
+    smooth = dataclasses.replace(PAPER_PATH, profile="smooth")
+    t = np.array([1e-4, 1e-3, 1e-2])
+    q, _, ddq = joint_reference_rates(smooth, t, paper_arm)
+    exponents = np.diff(np.log(q[:, 1])) / np.diff(np.log(t))
+    assert np.allclose(exponents, 1.5, atol=0.01)
+    growth = np.diff(np.log(np.abs(ddq[:, 1]))) / np.diff(np.log(t))
+    assert np.allclose(growth, -0.5, atol=0.01)
