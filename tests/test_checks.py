@@ -34,6 +34,7 @@ from twolink_lib.checks import (
     TuningSpec,
     check_control_loop,
     check_forward_kinematics,
+    check_inertia_about_joint,
     check_inverse_kinematics,
     check_kinetic_energy,
     check_linearization,
@@ -45,6 +46,7 @@ from twolink_lib.checks import (
     check_matlab_state_split,
     check_pid_step,
     check_potential_energy,
+    check_ros_pid_step,
     check_state_derivative,
     check_tuning,
     lesson05,
@@ -505,6 +507,7 @@ FUNCTION_CHECKS = [check_potential_energy, check_kinetic_energy, check_mass_matr
                    check_matlab_final_state, check_linearization, check_loop_stability,
                    checks.check_gravity_feedforward, checks.check_computed_torque_gains, checks.check_computed_torque]
 FUNCTION_CHECKS += [checks.check_torque_limits, checks.check_quantise]   # lesson 08's: test_lesson08_checks.py
+FUNCTION_CHECKS += [check_inertia_about_joint, check_ros_pid_step]   # lesson 10's: tested at the end
 
 
 def placeholder(*args):
@@ -752,3 +755,41 @@ def test_the_computed_torque_check_accepts_right_answers(capsys):
 ])
 def test_the_computed_torque_check_names_each_slip(wrong, hint, capsys):
     assert_rejected(checks.check_computed_torque(wrong), hint, capsys)
+
+
+# --- 10: from simulation to Gazebo/ROS -------------------------------------------------------------
+
+@pytest.mark.parametrize("wrong, hint", [
+    (lambda m, r, i: i, "the parallel-axis term is missing"),
+    (lambda m, r, i: i + 2 * m * r * r, "m r^2 is counted twice"),
+    (lambda m, r, i: i + m * r, "the offset is not squared"),
+    (lambda m, r, i: i + m * (2 * r) ** 2, "the link length was used in place of the centre-of-mass offset"),
+    (lambda m, r, i: m * r * r, "only m r^2 was returned"),
+])
+def test_the_parallel_axis_check_names_each_slip(wrong, hint, capsys):
+    assert check_inertia_about_joint(lambda m, r, i: i + m * r**2).passed
+    capsys.readouterr()
+    assert_rejected(check_inertia_about_joint(wrong), hint, capsys)
+
+
+def ros_step_with(*, clamp=True, clamp_command=False, d_scale=1.0, i_per_dt=False, old_i=False):
+    """ros_control's PID update, with one of the usual slips switched on."""
+    def step(error, rate, i_term, p, i, d, dt, i_clamp):
+        integrated = i_term + (i / dt if i_per_dt else i) * error * dt
+        new_i = min(max(integrated, -i_clamp), i_clamp) if clamp and not clamp_command else integrated
+        command = p * error + (i_term if old_i else new_i) + d * d_scale * rate
+        if clamp_command:
+            command = min(max(command, -i_clamp), i_clamp)
+        return command, new_i
+    return step
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (ros_step_with(clamp=False), "the I term is not clamped"),
+    (ros_step_with(clamp_command=True), "the clamp was put on the command"),
+    (ros_step_with(i_per_dt=True), "the I term lacks its dt"),
+])
+def test_the_ros_pid_check_names_each_slip(wrong, hint, capsys):
+    assert check_ros_pid_step(ros_step_with()).passed
+    capsys.readouterr()
+    assert_rejected(check_ros_pid_step(wrong), hint, capsys)
