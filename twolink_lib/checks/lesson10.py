@@ -42,7 +42,9 @@ def _shape_problem(read, wanted: str):
         if answer is None:
             return "your function returned None: it is missing its `return` statement."
         return wanted if read(answer) is None else ""
-    return lambda cases, answers: next((text for text in map(describe, answers) if text), "")
+    # Text is left to the engine, which says that an answer should be numbers.
+    return lambda cases, answers: next((text for text in map(describe, answers)
+                                        if text and not any(isinstance(a, str) for a in answers)), "")
 
 
 # --- task 1: the inertia about the joint ------------------------------------------------------
