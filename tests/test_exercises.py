@@ -39,10 +39,11 @@ def solution_regions(cell):
     return regions
 
 
-def test_there_is_one_solution_per_lesson_from_01_to_07():
-    assert [p.stem for p in SOLUTIONS] == ["01_dynamics_derivation", "02_kinematics", "03_open_loop_simulation",
-                                           "04_closed_loop_pid", "05_pid_tuning", "06_matlab_vs_python",
-                                           "07_linear_analysis"]
+def test_there_is_one_solution_per_lesson_from_01_on():
+    lessons = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb") if not p.stem.startswith("00"))
+    assert [p.stem for p in SOLUTIONS] == lessons
+    assert lessons[:7] == ["01_dynamics_derivation", "02_kinematics", "03_open_loop_simulation", "04_closed_loop_pid",
+                           "05_pid_tuning", "06_matlab_vs_python", "07_linear_analysis"]
 
 
 def committed_exercise(name):
@@ -164,7 +165,7 @@ def edit_title(path, title):
 
 def test_committed_exercises_regenerate_without_changes(course_copy, capsys):
     code, said = run_tool(course_copy, capsys)
-    assert code == 0 and "0 written, 7 already up to date" in said
+    assert code == 0 and f"0 written, {len(SOLUTIONS)} already up to date" in said
 
 
 @pytest.mark.parametrize("how", ["modified", "staged", "untracked"])
