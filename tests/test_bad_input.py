@@ -39,6 +39,7 @@ from twolink_lib import (
     simulate,
     state_derivative,
 )
+from twolink_lib.joint import Actuator, Sensor
 from twolink_lib.urdf import to_urdf
 
 closed_loop_module = importlib.import_module("twolink_lib.closed_loop")
@@ -397,7 +398,9 @@ NUMBER_FIELDS = (
     + [(paper_pid, "dt", lambda v: {"dt": v}, "dt"), (paper_pid, "limit", lambda v: {"limit": v}, "limit"),
        (paper_pid, "limit-list", lambda v: {"limit": [10.0, v]}, "limit")]
     + [(PIDOptions, name, lambda v, n=name: {n: v}, f"PIDOptions.{name}")
-       for name in ("derivative_filter", "tracking_gain")]
+       for name in ("derivative_filter", "tracking_gain", "p_weight", "d_weight")]
+    + [(Actuator, name, lambda v, n=name: {n: v}, f"Actuator.{name}") for name in ("gear_ratio", "voltage_limit")]
+    + [(Sensor, "noise", lambda v: {"noise": v}, "Sensor.noise")]
     + [(build_simulate, name, lambda v, n=name: {n: v}, name) for name in ("rtol", "atol")]
     + [(build_batch, name, lambda v, n=name: {n: [[20.0, v]]}, name) for name in ("kp", "ki", "kd")]
     + [(build_step, name, lambda v, n=name: {n: [v, 0.0]}, name) for name in ("setpoint", "measured")]

@@ -124,7 +124,7 @@ def test_an_edit_to_the_control_law_reaches_the_cached_kernel(tmp_path):
 
     assert first_torque() == 0.0  # the paper's start: no error, no torque
     pid_source = package / "pid.py"
-    law = "    u = kp * error + ki * new_integral + kd * derivative\n"
+    law = "    u = kp * proportional + ki * new_integral + kd * derivative\n"
     text = pid_source.read_text()
     assert law in text
     pid_source.write_text(text.replace(law, law.rstrip("\n") + " + 0.5\n", 1))

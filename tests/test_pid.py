@@ -110,3 +110,46 @@ def test_back_calculation_survives_a_vanishing_integral_gain():
               options=PIDOptions(anti_windup="back-calculation"))
     outputs = [pid.step([0.0], [1.0]) for _ in range(3)]
     assert np.isfinite(outputs).all() and np.isfinite(pid.integral).all()
+
+
+def test_setpoint_weights_by_hand():
+    # b r - y in P and c r - y in D; the integral on the error r - y. The first sample's D is
+    # c e_0 / dt: the paper's e_{-1} = 0, and no history of y (as with D on the measurement).
+    pid = PID(kp=[10], ki=[5], kd=[1], dt=0.01, options=PIDOptions(p_weight=0.5, d_weight=0.25))
+    assert pid.step([1.0], [0.2]) == pytest.approx([10 * (0.5 - 0.2) + 5 * 0.8 * 0.01 + 0.25 * 0.8 / 0.01])
+    # Next sample: r 1 -> 1.1, y 0.2 -> 0.3: D of (c r - y) is (0.25 * 0.1 - 0.1) / dt.
+    assert pid.step([1.1], [0.3]) == pytest.approx([10 * (0.55 - 0.3) + 5 * 1.6 * 0.01 + (0.025 - 0.1) / 0.01])
+
+
+def test_weights_of_one_are_the_paper_bit_for_bit_and_d_weight_zero_is_derivative_on_measurement():
+    inputs = [([0.3, -0.2], [0.0, 0.1]), ([0.35, -0.1], [0.05, 0.12]), ([0.4, 0.0], [0.11, 0.1])]
+
+    def outputs(options):
+        pid = PID(kp=[20, 20], ki=[40, 40], kd=[2, 0.1], dt=0.01, limit=10, options=options)
+        return np.array([pid.step(r, y) for r, y in inputs])
+    assert np.array_equal(outputs(PIDOptions()), outputs(PIDOptions(p_weight=1.0, d_weight=1.0)))
+    assert np.array_equal(outputs(PIDOptions(derivative="measurement")), outputs(PIDOptions(d_weight=0.0)))
+
+
+def test_preload_starts_the_integral_term_at_a_torque():
+    pid = PID(kp=[0, 0], ki=[40, 0], kd=[0, 0], dt=0.01)
+    pid.preload([2.0, 3.0])
+    assert pid.step([0.0, 0.0], [0.0, 0.0]) == pytest.approx([2.0, 0.0])
+    with pytest.raises(ValueError, match="one value per joint"):
+        pid.preload([1.0])
+
+
+def test_step_takes_this_samples_limits():
+    pid = PID(kp=[100, 100], ki=[0, 0], kd=[0, 0], dt=0.01, limit=10)
+    assert pid.step([1.0, -1.0], [0.0, 0.0], limits=([-3.0, -2.0], [4.0, 5.0])).tolist() == [4.0, -2.0]
+    with pytest.raises(ValueError, match="u_min <= u_max"):
+        pid.step([1.0, -1.0], [0.0, 0.0], limits=([1.0, 1.0], [0.0, 0.0]))
+
+
+def test_new_options_validation():
+    with pytest.raises(ValueError, match="PIDOptions.p_weight = nan is not allowed"):
+        PIDOptions(p_weight=math.nan)
+    with pytest.raises(ValueError, match="not allowed with derivative='measurement'"):
+        PIDOptions(derivative="measurement", d_weight=0.5)
+    with pytest.raises(ValueError, match="PIDOptions.bumpless_start = 'yes' is not allowed"):
+        PIDOptions(bumpless_start="yes")

@@ -5,8 +5,10 @@ needs to read first:
 
 * :class:`KernelArgs` and :func:`pack`, the one place where a
   :class:`~twolink_lib.scenario.Scenario` becomes the plain numbers and arrays
-  the compiled loop takes (the arm as ``ArmParams.coefficients()``, the PID
-  options as ``PIDOptions.codes(dt)``);
+  the compiled loop takes (the arm and its actuators as
+  ``joint.joint_coefficients``, the PID options as ``PIDOptions.codes(dt)``,
+  the motors' torque-speed lines, the sensor's resolution and its noise drawn
+  once from its seed);
 * :func:`run` (one run) and :func:`run_batch` (one run per gain set, the sets
   spread over the cores), the only callers of the compiled loop;
 * the two ways the loop integrates the arm over one control interval: the
@@ -34,7 +36,8 @@ import numpy as np
 from numba import njit, prange
 from numba.extending import register_jitable
 
-from .dynamics import MAX_ANGLE, MAX_SPEED, acceleration_terms
+from .dynamics import MAX_ANGLE, MAX_SPEED, gravity_vector
+from .joint import joint_coefficients, joint_torque_limits, loaded_acceleration, quantise
 from .pid import pid_update
 
 __all__ = ["KernelArgs", "pack", "run", "run_batch", "ADAPTIVE", "DEFAULT_TOLERANCE", "STEP_BUDGET",
@@ -85,7 +88,7 @@ class KernelArgs(NamedTuple):
 
     q_des: np.ndarray              #: joint reference at every sample, (n, 2), rad
     x0: np.ndarray                 #: initial state, (4,)
-    coefficients: np.ndarray       #: ArmParams.coefficients(), (11,)
+    coefficients: np.ndarray       #: joint.joint_coefficients(arm, actuators), (13,)
     kp: np.ndarray                 #: per-joint gains, (2,)
     ki: np.ndarray
     kd: np.ndarray
@@ -95,6 +98,13 @@ class KernelArgs(NamedTuple):
     on_measurement: bool
     filter_coefficient: float
     tracking_gain: float
+    p_weight: float                #: setpoint weights b and c
+    d_weight: float
+    motor: np.ndarray              #: per joint (torque per volt, voltage limit, back-EMF gain), (2, 3)
+    has_motor: bool                #: False: the ideal joint, only torque_limit
+    noise: np.ndarray              #: measurement noise per sample, (n, 2) rad, or (0, 2) for none
+    resolution: float              #: encoder count in rad, 0 for none
+    preload: np.ndarray            #: the integral term's torque at the start (bumpless start), (2,)
 
 
 def pack(scenario, q_des) -> KernelArgs:
@@ -103,18 +113,31 @@ def pack(scenario, q_des) -> KernelArgs:
     >>> from twolink_lib import joint_reference, paper_scenario
     >>> s = paper_scenario()
     >>> args = pack(s, joint_reference(s.path, s.times, s.arm))
-    >>> args.q_des.shape, args.kd, args.anti_windup
-    ((1001, 2), array([2. , 0.1]), 0)
+    >>> args.q_des.shape, args.kd, args.anti_windup, args.has_motor, args.noise.shape
+    ((1001, 2), array([2. , 0.1]), 0, False, (0, 2))
     """
-    anti_windup, on_measurement, filter_coefficient, tracking_gain = scenario.pid.codes(scenario.dt)
+    anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight = \
+        scenario.pid.codes(scenario.dt)
+    q_des = np.ascontiguousarray(q_des, dtype=float)
+    actuators, sensor = scenario.actuator, scenario.sensor
+    motor = np.zeros((2, 3))
+    if actuators is not None:
+        motor[:] = [(a.torque_per_volt, a.voltage_limit, a.back_emf_gain) for a in actuators]
+    noise = np.zeros((0, 2)) if sensor is None or sensor.noise == 0.0 else sensor.noise_samples(q_des.shape[0])
+    preload = np.zeros(2)
+    if scenario.pid.bumpless_start:
+        preload[:] = gravity_vector(scenario.initial_state[:2], scenario.arm)
     return KernelArgs(
-        q_des=np.ascontiguousarray(q_des, dtype=float),
+        q_des=q_des,
         x0=np.asarray(scenario.initial_state, dtype=float),
-        coefficients=np.asarray(scenario.arm.coefficients(), dtype=float),
+        coefficients=joint_coefficients(scenario.arm, actuators),
         kp=np.asarray(scenario.kp, dtype=float), ki=np.asarray(scenario.ki, dtype=float),
         kd=np.asarray(scenario.kd, dtype=float),
         dt=scenario.dt, torque_limit=scenario.torque_limit, anti_windup=anti_windup,
-        on_measurement=on_measurement, filter_coefficient=filter_coefficient, tracking_gain=tracking_gain)
+        on_measurement=on_measurement, filter_coefficient=filter_coefficient, tracking_gain=tracking_gain,
+        p_weight=p_weight, d_weight=d_weight, motor=motor, has_motor=actuators is not None,
+        noise=np.ascontiguousarray(noise), resolution=0.0 if sensor is None else sensor.resolution,
+        preload=preload)
 
 
 def run(args: KernelArgs, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_TOLERANCE):
@@ -127,7 +150,7 @@ def run(args: KernelArgs, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_T
     """
     return _closed_loop(args.q_des, args.x0, args.coefficients, args.kp, args.ki, args.kd, args.dt,
                         args.torque_limit, substeps, tolerance, args.anti_windup, args.on_measurement,
-                        args.filter_coefficient, args.tracking_gain)
+                        args.filter_coefficient, args.tracking_gain, *_joint_args(args))
 
 
 def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_TOLERANCE):
@@ -139,7 +162,12 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     """
     return _closed_loop_batch(args.q_des, args.x0, args.coefficients, kp, ki, kd, args.dt, args.torque_limit,
                               substeps, tolerance, args.anti_windup, args.on_measurement,
-                              args.filter_coefficient, args.tracking_gain)
+                              args.filter_coefficient, args.tracking_gain, *_joint_args(args))
+
+
+def _joint_args(args: KernelArgs) -> tuple:
+    """The real joint's part of the kernel's arguments, in the kernel's order."""
+    return (args.p_weight, args.d_weight, args.motor, args.has_motor, args.noise, args.resolution, args.preload)
 
 
 @register_jitable
@@ -149,15 +177,15 @@ def _rk4_interval(q1, q2, w1, w2, u1, u2, c, dt, substeps):
     for _ in range(substeps):
         # RK4 on (angle, rate): stage s has rate rate_s (the angle's slope) and
         # acceleration acc_s (the rate's slope); the suffix _1 or _2 is the joint.
-        acc1_1, acc1_2 = acceleration_terms(q1, q2, w1, w2, u1, u2, c)
+        acc1_1, acc1_2 = loaded_acceleration(q1, q2, w1, w2, u1, u2, c)
         rate2_1, rate2_2 = w1 + 0.5 * h * acc1_1, w2 + 0.5 * h * acc1_2
-        acc2_1, acc2_2 = acceleration_terms(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2,
+        acc2_1, acc2_2 = loaded_acceleration(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2,
                                             rate2_1, rate2_2, u1, u2, c)
         rate3_1, rate3_2 = w1 + 0.5 * h * acc2_1, w2 + 0.5 * h * acc2_2
-        acc3_1, acc3_2 = acceleration_terms(q1 + 0.5 * h * rate2_1, q2 + 0.5 * h * rate2_2,
+        acc3_1, acc3_2 = loaded_acceleration(q1 + 0.5 * h * rate2_1, q2 + 0.5 * h * rate2_2,
                                             rate3_1, rate3_2, u1, u2, c)
         rate4_1, rate4_2 = w1 + h * acc3_1, w2 + h * acc3_2
-        acc4_1, acc4_2 = acceleration_terms(q1 + h * rate3_1, q2 + h * rate3_2,
+        acc4_1, acc4_2 = loaded_acceleration(q1 + h * rate3_1, q2 + h * rate3_2,
                                             rate4_1, rate4_2, u1, u2, c)
         q1 += h / 6.0 * (w1 + 2.0 * rate2_1 + 2.0 * rate3_1 + rate4_1)
         q2 += h / 6.0 * (w2 + 2.0 * rate2_2 + 2.0 * rate3_2 + rate4_2)
@@ -182,37 +210,37 @@ def _dormand_prince_step(q1, q2, w1, w2, acc1_1, acc1_2, u1, u2, c, h, tolerance
     Q2_2 = q2 + h * (_A21 * w2)
     W2_1 = w1 + h * (_A21 * acc1_1)
     W2_2 = w2 + h * (_A21 * acc1_2)
-    acc2_1, acc2_2 = acceleration_terms(Q2_1, Q2_2, W2_1, W2_2, u1, u2, c)
+    acc2_1, acc2_2 = loaded_acceleration(Q2_1, Q2_2, W2_1, W2_2, u1, u2, c)
     # stage 3
     Q3_1 = q1 + h * (_A31 * w1 + _A32 * W2_1)
     Q3_2 = q2 + h * (_A31 * w2 + _A32 * W2_2)
     W3_1 = w1 + h * (_A31 * acc1_1 + _A32 * acc2_1)
     W3_2 = w2 + h * (_A31 * acc1_2 + _A32 * acc2_2)
-    acc3_1, acc3_2 = acceleration_terms(Q3_1, Q3_2, W3_1, W3_2, u1, u2, c)
+    acc3_1, acc3_2 = loaded_acceleration(Q3_1, Q3_2, W3_1, W3_2, u1, u2, c)
     # stage 4
     Q4_1 = q1 + h * (_A41 * w1 + _A42 * W2_1 + _A43 * W3_1)
     Q4_2 = q2 + h * (_A41 * w2 + _A42 * W2_2 + _A43 * W3_2)
     W4_1 = w1 + h * (_A41 * acc1_1 + _A42 * acc2_1 + _A43 * acc3_1)
     W4_2 = w2 + h * (_A41 * acc1_2 + _A42 * acc2_2 + _A43 * acc3_2)
-    acc4_1, acc4_2 = acceleration_terms(Q4_1, Q4_2, W4_1, W4_2, u1, u2, c)
+    acc4_1, acc4_2 = loaded_acceleration(Q4_1, Q4_2, W4_1, W4_2, u1, u2, c)
     # stage 5
     Q5_1 = q1 + h * (_A51 * w1 + _A52 * W2_1 + _A53 * W3_1 + _A54 * W4_1)
     Q5_2 = q2 + h * (_A51 * w2 + _A52 * W2_2 + _A53 * W3_2 + _A54 * W4_2)
     W5_1 = w1 + h * (_A51 * acc1_1 + _A52 * acc2_1 + _A53 * acc3_1 + _A54 * acc4_1)
     W5_2 = w2 + h * (_A51 * acc1_2 + _A52 * acc2_2 + _A53 * acc3_2 + _A54 * acc4_2)
-    acc5_1, acc5_2 = acceleration_terms(Q5_1, Q5_2, W5_1, W5_2, u1, u2, c)
+    acc5_1, acc5_2 = loaded_acceleration(Q5_1, Q5_2, W5_1, W5_2, u1, u2, c)
     # stage 6
     Q6_1 = q1 + h * (_A61 * w1 + _A62 * W2_1 + _A63 * W3_1 + _A64 * W4_1 + _A65 * W5_1)
     Q6_2 = q2 + h * (_A61 * w2 + _A62 * W2_2 + _A63 * W3_2 + _A64 * W4_2 + _A65 * W5_2)
     W6_1 = w1 + h * (_A61 * acc1_1 + _A62 * acc2_1 + _A63 * acc3_1 + _A64 * acc4_1 + _A65 * acc5_1)
     W6_2 = w2 + h * (_A61 * acc1_2 + _A62 * acc2_2 + _A63 * acc3_2 + _A64 * acc4_2 + _A65 * acc5_2)
-    acc6_1, acc6_2 = acceleration_terms(Q6_1, Q6_2, W6_1, W6_2, u1, u2, c)
+    acc6_1, acc6_2 = loaded_acceleration(Q6_1, Q6_2, W6_1, W6_2, u1, u2, c)
     # the fifth-order solution, and stage 7 at it
     nq1 = q1 + h * (_B1 * w1 + _B3 * W3_1 + _B4 * W4_1 + _B5 * W5_1 + _B6 * W6_1)
     nq2 = q2 + h * (_B1 * w2 + _B3 * W3_2 + _B4 * W4_2 + _B5 * W5_2 + _B6 * W6_2)
     nw1 = w1 + h * (_B1 * acc1_1 + _B3 * acc3_1 + _B4 * acc4_1 + _B5 * acc5_1 + _B6 * acc6_1)
     nw2 = w2 + h * (_B1 * acc1_2 + _B3 * acc3_2 + _B4 * acc4_2 + _B5 * acc5_2 + _B6 * acc6_2)
-    acc7_1, acc7_2 = acceleration_terms(nq1, nq2, nw1, nw2, u1, u2, c)
+    acc7_1, acc7_2 = loaded_acceleration(nq1, nq2, nw1, nw2, u1, u2, c)
     # the embedded error, component by component, against tolerance * (1 + |x_i|)
     e_q1 = h * (_E1 * w1 + _E3 * W3_1 + _E4 * W4_1 + _E5 * W5_1 + _E6 * W6_1 + _E7 * nw1)
     e_q2 = h * (_E1 * w2 + _E3 * W3_2 + _E4 * W4_2 + _E5 * W5_2 + _E6 * W6_2 + _E7 * nw2)
@@ -238,7 +266,7 @@ def _adaptive_interval(q1, q2, w1, w2, u1, u2, c, dt, h, tolerance):
     :data:`TOO_MANY_STEPS` when the interval took more than
     :data:`STEP_BUDGET` steps per 10 ms or the arm proved stiff.
     """
-    acc1, acc2 = acceleration_terms(q1, q2, w1, w2, u1, u2, c)
+    acc1, acc2 = loaded_acceleration(q1, q2, w1, w2, u1, u2, c)
     t = 0.0
     stiff, calm = 0, 0
     for _ in range(STEP_BUDGET * max(math.ceil(dt / 0.01 - 1e-9), 1)):
@@ -274,8 +302,14 @@ def _adaptive_interval(q1, q2, w1, w2, u1, u2, c, dt, h, tolerance):
 
 @njit(cache=True)
 def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
-                 anti_windup, on_measurement, filter_coefficient, tracking_gain):
+                 anti_windup, on_measurement, filter_coefficient, tracking_gain,
+                 p_weight, d_weight, motor, has_motor, noise, resolution, preload):
     """The control loop, in plain float maths.
+
+    The controller reads the angles with ``noise[k]`` added (when there is
+    any) and rounded to ``resolution`` (when > 0); each torque is clipped to
+    ``+-limit`` and, with ``has_motor``, to the motor's torque-speed line at
+    the joint speed of ``t_k``. The integral starts at ``preload / ki``.
 
     Between samples: ``substeps`` RK4 steps, or with ``substeps = 0``
     Dormand-Prince steps whose local error stays within ``tolerance``.
@@ -287,20 +321,33 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
     states = np.empty((n, 4))
     tau = np.zeros((n, 2))
     integral = np.zeros(2)
+    for j in range(2):
+        integral[j] = preload[j] / ki[j] if ki[j] > 0.0 else 0.0
     previous_error = np.zeros(2)
     previous_derivative = np.zeros(2)
-    previous_measured = np.array([x0[0], x0[1]])
+    previous_measured = np.zeros(2)
     q1, q2, w1, w2 = x0[0], x0[1], x0[2], x0[3]
     h = dt   # the adaptive steps' proposal, carried from one interval to the next
     for k in range(n):
         states[k, 0], states[k, 1], states[k, 2], states[k, 3] = q1, q2, w1, w2
-        measured = (q1, q2)
+        m1, m2 = q1, q2
+        if noise.shape[0] > 0:
+            m1, m2 = m1 + noise[k, 0], m2 + noise[k, 1]
+        if resolution > 0.0:
+            m1, m2 = quantise(m1, resolution), quantise(m2, resolution)
+        measured = (m1, m2)
+        speed = (w1, w2)
+        if k == 0:   # no history yet: the derivative on the measurement starts at zero
+            previous_measured[0], previous_measured[1] = m1, m2
         for j in range(2):
+            low, high = -limit, limit
+            if has_motor:
+                low, high = joint_torque_limits(motor[j, 0], motor[j, 1], motor[j, 2], speed[j], limit)
             error = q_des[k, j] - measured[j]
             tau[k, j], integral[j], previous_derivative[j] = pid_update(
                 error, measured[j], integral[j], previous_error[j], previous_measured[j],
-                previous_derivative[j], kp[j], ki[j], kd[j], dt, -limit, limit,
-                anti_windup, on_measurement, filter_coefficient, tracking_gain)
+                previous_derivative[j], kp[j], ki[j], kd[j], dt, low, high,
+                anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight)
             previous_error[j] = error
             previous_measured[j] = measured[j]
         if k == n - 1:
@@ -322,7 +369,8 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
 
 @njit(parallel=True, cache=True)
 def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
-                       anti_windup, on_measurement, filter_coefficient, tracking_gain):
+                       anti_windup, on_measurement, filter_coefficient, tracking_gain,
+                       p_weight, d_weight, motor, has_motor, noise, resolution, preload):
     """The fast engine's loop once per gain set (rows of kp, ki, kd), the sets run in parallel.
 
     Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,), reason (m,))``.
@@ -335,12 +383,13 @@ def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
     for i in prange(count):
         states[i], tau[i], failed_at[i], reason[i] = _closed_loop(
             q_des, x0, c, kp[i], ki[i], kd[i], dt, limit, substeps, tolerance,
-            anti_windup, on_measurement, filter_coefficient, tracking_gain)
+            anti_windup, on_measurement, filter_coefficient, tracking_gain,
+            p_weight, d_weight, motor, has_motor, noise, resolution, preload)
     return states, tau, failed_at, reason
 
 
 # Files whose code the kernels compile in: an edit to any of them must invalidate the cache.
-_COMPILED_SOURCES = ("arm.py", "dynamics.py", "pid.py", "_kernel.py")
+_COMPILED_SOURCES = ("arm.py", "dynamics.py", "pid.py", "joint.py", "_kernel.py")
 
 
 def _drop_stale_compiled_kernels() -> None:
@@ -348,8 +397,8 @@ def _drop_stale_compiled_kernels() -> None:
 
     Runs once, when this module is imported. numba recompiles a cached kernel
     only when the file that defines it changes, but the kernels here also
-    compile in the formulas of ``dynamics.py``, the indices of ``arm.py`` and
-    the control law of ``pid.py``; without this, an edit to any of them
+    compile in the formulas of ``dynamics.py``, the indices of ``arm.py``,
+    the control law of ``pid.py`` and the real joint of ``joint.py``; without this, an edit to any of them
     would be silently ignored by the fast engine. The cache folder is
     numba's choice (next to the sources, or a per-user folder when that is
     read-only); a file that cannot be removed is left alone rather than

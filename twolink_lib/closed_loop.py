@@ -47,7 +47,8 @@ import numpy as np
 
 from . import _kernel
 from ._validation import count, positive_number
-from .dynamics import MAX_ANGLE, MAX_SPEED, acceleration_terms
+from .dynamics import MAX_ANGLE, MAX_SPEED, gravity_vector
+from .joint import COEFFICIENT_COUNT, joint_coefficients, loaded_acceleration
 from .kinematics import hand_position
 from .metrics import RunMetrics, format_metrics, run_metrics
 from .pid import PID
@@ -304,6 +305,9 @@ def _agrees_with_a_second_run(args, states, engine: str, substeps, tolerance: fl
 def fastest_mode(x, tau, coefficients) -> float:
     """``max |lambda|`` (1/s) of the arm's equations linearised at state ``x`` under the held torque ``tau``.
 
+    ``coefficients`` is ``ArmParams.coefficients()`` or, with actuators,
+    ``joint.joint_coefficients(arm, actuators)`` (the kernel's).
+
     The eigenvalues of ``d(dx/dt)/dx`` by central differences (eight
     evaluations); RK4 with step ``h`` is stable on this mode only while
     ``h |lambda|`` stays below about 2.8, and an explicit solve_ivp method
@@ -314,14 +318,16 @@ def fastest_mode(x, tau, coefficients) -> float:
     19
     """
     x = np.asarray(x, dtype=float)
+    if len(coefficients) != COEFFICIENT_COUNT:
+        coefficients = (*coefficients, 0.0, 0.0)   # the bare arm: no reflected inertia
     columns = []
     for i in range(4):
         step = 1e-6 * max(1.0, abs(x[i]))
         plus, minus = x.copy(), x.copy()
         plus[i] += step
         minus[i] -= step
-        a_plus = acceleration_terms(*plus, tau[0], tau[1], coefficients)
-        a_minus = acceleration_terms(*minus, tau[0], tau[1], coefficients)
+        a_plus = loaded_acceleration(*plus, tau[0], tau[1], coefficients)
+        a_minus = loaded_acceleration(*minus, tau[0], tau[1], coefficients)
         columns.append([float(i == 2), float(i == 3), (a_plus[0] - a_minus[0]) / (2 * step),
                         (a_plus[1] - a_minus[1]) / (2 * step)])
     with np.errstate(all="ignore"):
@@ -392,17 +398,27 @@ class _OutOfEvaluations(Exception):
 def _run_reference(scenario: Scenario, q_des, method, rtol, atol, max_evaluations: int = MAX_EVALUATIONS):
     """The paper's method: one ``solve_ivp`` call per control interval, torque held.
 
-    The right-hand side is :func:`~twolink_lib.dynamics.acceleration_terms`,
-    the formulas :func:`~twolink_lib.dynamics.state_derivative` checks its
-    arguments for, called directly; it counts its evaluations and stops the
-    run when ``max_evaluations`` are spent. Returns ``(states, tau, failed_at,
+    The right-hand side is :func:`~twolink_lib.joint.loaded_acceleration`,
+    the formulas of :func:`~twolink_lib.dynamics.acceleration_terms` with the
+    actuators' reflected inertia and friction (none: the arm's to the last
+    bit), called directly; it counts its evaluations and stops the run when
+    ``max_evaluations`` are spent. The real joint goes through the objects
+    themselves: the controller reads :meth:`Sensor.measure
+    <twolink_lib.joint.Sensor.measure>` of the state with the sensor's noise
+    (the very array the fast engine is given), and each torque is clipped to
+    :meth:`Actuator.torque_limits <twolink_lib.joint.Actuator.torque_limits>`
+    at the joint speed of ``t_k``. Returns ``(states, tau, failed_at,
     broke_down)``, ``broke_down`` True when the solver itself failed on the arm.
     """
     from scipy.integrate import solve_ivp  # scipy costs ~0.5 s to import; only this engine needs it
 
     n, dt = scenario.n_samples, scenario.dt
-    coefficients = scenario.arm.coefficients()
+    coefficients = tuple(float(v) for v in joint_coefficients(scenario.arm, scenario.actuator))
     pid = PID(scenario.kp, scenario.ki, scenario.kd, dt, limit=scenario.torque_limit, options=scenario.pid)
+    if scenario.pid.bumpless_start:
+        pid.preload(gravity_vector(scenario.initial_state[:2], scenario.arm))
+    sensor, actuators, limit = scenario.sensor, scenario.actuator, scenario.torque_limit
+    noise = sensor.noise_samples(n) if sensor is not None else None
     states = np.empty((n, 4))
     tau = np.empty((n, 2))
     states[0] = scenario.initial_state
@@ -413,12 +429,18 @@ def _run_reference(scenario: Scenario, q_des, method, rtol, atol, max_evaluation
         spent += 1
         if spent > max_evaluations:
             raise _OutOfEvaluations
-        acceleration1, acceleration2 = acceleration_terms(x[0], x[1], x[2], x[3], torque[0], torque[1],
-                                                          coefficients)
+        acceleration1, acceleration2 = loaded_acceleration(x[0], x[1], x[2], x[3], torque[0], torque[1],
+                                                           coefficients)
         return np.array([x[2], x[3], acceleration1, acceleration2])
 
     for k in range(n):
-        tau[k] = pid.step(q_des[k], states[k, :2])
+        measured = states[k, :2] if sensor is None else sensor.measure(states[k, :2], noise[k])
+        limits = None
+        if actuators is not None:
+            bounds = np.array([a.torque_limits(speed) for a, speed in zip(actuators, states[k, 2:])])
+            low = np.minimum(np.maximum(bounds[:, 0], -limit), limit)
+            limits = (low, np.maximum(np.minimum(bounds[:, 1], limit), -limit))
+        tau[k] = pid.step(q_des[k], measured, limits)
         if k == n - 1:
             break
         try:
@@ -437,7 +459,7 @@ def _run_reference(scenario: Scenario, q_des, method, rtol, atol, max_evaluation
 
 
 def _budget_message(scenario: Scenario, x, tau, k: int, method: str, budget: int) -> str:
-    rate = fastest_mode(x, tau, scenario.arm.coefficients())
+    rate = fastest_mode(x, tau, joint_coefficients(scenario.arm, scenario.actuator))
     where = (f"the reference engine stopped at t = {k * scenario.dt:.3f} s of {scenario.t_final:g} s: it spent "
              f"its budget of max_evaluations = {budget:,} evaluations of the equations of motion")
     if method in ("Radau", "BDF", "LSODA") or not scenario.dt * rate > 30:

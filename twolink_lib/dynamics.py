@@ -87,7 +87,19 @@ def acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, c):
     The 2x2 system is solved in closed form (Cramer's rule), which is exact
     and far cheaper than a general matrix inverse.
     """
+    return reflected_acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, c, 0.0, 0.0)
+
+
+@register_jitable
+def reflected_acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, c, jr1, jr2):
+    """:func:`acceleration_terms` with ``jr1``, ``jr2`` added to the diagonal of ``M`` (kg m^2).
+
+    ``(M + diag(jr1, jr2)) ddq = tau - C dq - g - B dq``: the inertia of
+    geared motors' rotors seen from the joints (:mod:`twolink_lib.joint`).
+    Adding 0.0 changes no bit, so with zeros this is the arm's own equations.
+    """
     m11, m12, m22 = mass_terms(q2, c)
+    m11, m22 = m11 + jr1, m22 + jr2
     c11, c12, c21, c22 = coriolis_terms(q2, dq1, dq2, c)
     g1, g2 = gravity_terms(q1, q2, c)
     rhs1 = tau1 - (c11 * dq1 + c12 * dq2) - g1 - c[C_B1] * dq1

@@ -39,10 +39,10 @@ from numba.extending import register_jitable
 
 from ._validation import count, positive_number, real_number
 from .arm import C_B1, C_B2, ArmParams
-from .dynamics import coriolis_terms, gravity_terms, mass_terms
+from .dynamics import reflected_acceleration_terms
 
 __all__ = ["DCMotor", "PAPER_MOTOR", "Actuator", "Sensor", "quantise", "joint_coefficients",
-           "loaded_acceleration", "actuator_pair", "C_JR1", "C_JR2", "COEFFICIENT_COUNT"]
+           "loaded_acceleration", "joint_torque_limits", "actuator_pair", "C_JR1", "C_JR2", "COEFFICIENT_COUNT"]
 
 #: Indices of the reflected inertias in :func:`joint_coefficients`, after the arm's 11 coefficients.
 C_JR1, C_JR2 = 11, 12
@@ -348,16 +348,27 @@ def joint_coefficients(arm: ArmParams, actuators=None) -> np.ndarray:
 def loaded_acceleration(q1, q2, dq1, dq2, tau1, tau2, c):
     """Joint accelerations of the arm with reflected rotor inertia: ``(M + diag(Jr)) ddq = tau - C dq - g - B dq``.
 
-    ``c`` is :func:`joint_coefficients`' vector. With ``Jr = 0`` the
-    arithmetic is :func:`~twolink_lib.dynamics.acceleration_terms`' to the
-    last bit (adding 0.0 to a diagonal entry changes nothing).
+    ``c`` is :func:`joint_coefficients`' vector (its damping already holds
+    the rotors' friction). With ``Jr = 0`` the arithmetic is
+    :func:`~twolink_lib.dynamics.acceleration_terms`' to the last bit.
     """
-    m11, m12, m22 = mass_terms(q2, c)
-    m11 = m11 + c[C_JR1]
-    m22 = m22 + c[C_JR2]
-    c11, c12, c21, c22 = coriolis_terms(q2, dq1, dq2, c)
-    g1, g2 = gravity_terms(q1, q2, c)
-    rhs1 = tau1 - (c11 * dq1 + c12 * dq2) - g1 - c[C_B1] * dq1
-    rhs2 = tau2 - (c21 * dq1 + c22 * dq2) - g2 - c[C_B2] * dq2
-    det = m11 * m22 - m12 * m12
-    return (m22 * rhs1 - m12 * rhs2) / det, (m11 * rhs2 - m12 * rhs1) / det
+    return reflected_acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, c, c[C_JR1], c[C_JR2])
+
+
+@register_jitable
+def joint_torque_limits(torque_per_volt, voltage_limit, back_emf_gain, speed, limit):
+    """``(low, high)``: a motor's torque-speed limits at the joint ``speed``, within ``+-limit``.
+
+    ``torque_per_volt * (-+voltage_limit - back_emf_gain * speed)`` (what
+    :meth:`Actuator.torque_limits` computes, in the same order), then
+    clipped into ``[-limit, limit]``: both engines clip each torque to these.
+
+    >>> a = Actuator(gear_ratio=2.0)
+    >>> low, high = joint_torque_limits(a.torque_per_volt, a.voltage_limit, a.back_emf_gain, 5.0, 10.0)
+    >>> print(f"{low:.2f} {high:.2f}")
+    -10.00 8.77
+    """
+    emf = back_emf_gain * speed
+    low = torque_per_volt * (-voltage_limit - emf)
+    high = torque_per_volt * (voltage_limit - emf)
+    return min(max(low, -limit), limit), max(min(high, limit), -limit)

@@ -12,6 +12,12 @@ The paper's controller, the default, at sample ``k`` with error
     E_k = E_{k-1} + e_k dt                 (integral includes the current sample)
     D_k = (e_k - e_{k-1}) / dt             (derivative of the error, e_{-1} = 0)
     u_k = clip(Kp e_k + Ki E_k + Kd D_k, u_min, u_max)     (no anti-windup)
+
+With setpoint weights ``b`` and ``c`` (:class:`PIDOptions` ``p_weight`` and
+``d_weight``, both 1 in the paper) the P and D terms act on ``b r_k - y_k``
+and ``c r_k - y_k`` instead of ``e_k``; the integral always acts on the
+error, so the steady state is the same (Astrom and Hagglund, PID
+Controllers, section 3.4). ``c = 0`` is the derivative on the measurement.
 """
 
 from __future__ import annotations
@@ -56,11 +62,25 @@ class PIDOptions:
         Back-calculation gain ``Kb`` in 1/s: each sample the integral changes by
         ``Kb dt (u_clipped - u) / Ki``. ``None`` means ``1 / dt``, which removes
         the whole excess in one sample.
+    p_weight : float
+        Setpoint weight ``b`` of the P term, ``Kp (b r - y)``; 1 (the paper) is
+        ``Kp e``. A finite number, usually between 0 and 1.
+    d_weight : float
+        Setpoint weight ``c`` of the D term, ``Kd d/dt (c r - y)``; 1 (the paper)
+        differentiates the error, 0 the measurement only (no kick from a
+        jump in the reference). Give ``derivative="measurement"`` or
+        ``d_weight`` other than 1, not both.
+    bumpless_start : bool
+        Pre-load the integral so that its term starts at the torque that holds
+        the initial pose against gravity (``Ki E_{-1} = g(q_0)``, per joint
+        with ``Ki > 0``), instead of at zero. The simulation computes the
+        torque from the scenario; :meth:`PID.preload` sets it in a loop of
+        your own.
 
     Examples
     --------
     >>> PIDOptions()
-    PIDOptions(anti_windup='none', derivative='error', derivative_filter=0.0, tracking_gain=None)
+    PIDOptions(anti_windup='none', derivative='error', derivative_filter=0.0, tracking_gain=None, p_weight=1.0, d_weight=1.0, bumpless_start=False)
     >>> PIDOptions(anti_windup="sometimes")
     Traceback (most recent call last):
     ...
@@ -71,8 +91,21 @@ class PIDOptions:
     derivative: str = "error"
     derivative_filter: float = 0.0
     tracking_gain: float | None = None
+    p_weight: float = 1.0
+    d_weight: float = 1.0
+    bumpless_start: bool = False
 
     def __post_init__(self) -> None:
+        for name in ("p_weight", "d_weight"):
+            object.__setattr__(self, name, real_number(f"PIDOptions.{name}", getattr(self, name),
+                                                       allowed="a finite setpoint weight (1 is the paper's)"))
+        if self.derivative == "measurement" and self.d_weight != 1.0:
+            raise ValueError(f"PIDOptions.d_weight = {self.d_weight!r} is not allowed with derivative='measurement', "
+                             "which is d_weight = 0 already: give one of them.")
+        if not isinstance(self.bumpless_start, (bool, np.bool_)):
+            raise ValueError(f"PIDOptions.bumpless_start = {self.bumpless_start!r} is not allowed: "
+                             "it must be True or False.")
+        object.__setattr__(self, "bumpless_start", bool(self.bumpless_start))
         object.__setattr__(self, "derivative_filter", real_number("PIDOptions.derivative_filter", self.derivative_filter,
                                        allowed="a time constant >= 0 in seconds (0 means no filter)"))
         if self.tracking_gain is not None:
@@ -88,20 +121,23 @@ class PIDOptions:
             raise ValueError(f"PIDOptions.tracking_gain = {self.tracking_gain!r} is not allowed: "
                              "it must be a finite number > 0 in 1/s, or None for 1/dt.")
 
-    def codes(self, dt: float) -> tuple[int, bool, float, float]:
-        """The options as plain numbers for :func:`pid_update`.
+    def codes(self, dt: float) -> tuple[int, bool, float, float, float, float]:
+        """The options as plain numbers for :func:`pid_update`, in its order.
 
-        Returns ``(anti_windup_code, on_measurement, filter_coefficient, tracking_gain)``.
+        Returns ``(anti_windup_code, on_measurement, filter_coefficient, tracking_gain,
+        p_weight, d_weight)``. (``bumpless_start`` is not a law of the sample
+        but a start state: see :meth:`PID.preload`.)
         """
         tf = self.derivative_filter
         return (ANTI_WINDUP_MODES.index(self.anti_windup), self.derivative == "measurement",
-                tf / (tf + dt), 1.0 / dt if self.tracking_gain is None else self.tracking_gain)
+                tf / (tf + dt), 1.0 / dt if self.tracking_gain is None else self.tracking_gain,
+                self.p_weight, self.d_weight)
 
 
 @register_jitable
 def pid_update(error, measured, integral, previous_error, previous_measured, previous_derivative,
                kp, ki, kd, dt, u_min, u_max, anti_windup_code, on_measurement, filter_coefficient,
-               tracking_gain):
+               tracking_gain, p_weight=1.0, d_weight=1.0):
     """One sample of one joint's PID on plain floats.
 
     Parameters
@@ -127,6 +163,11 @@ def pid_update(error, measured, integral, previous_error, previous_measured, pre
         ``a`` of the derivative low-pass, 0 for none.
     tracking_gain : float
         Back-calculation gain in 1/s.
+    p_weight, d_weight : float
+        Setpoint weights ``b`` and ``c`` of the P and D terms (1 and 1: the
+        error itself, bit for bit). With ``r_k = e_k + y_k``, P acts on
+        ``b r_k - y_k = e_k + (b - 1) r_k`` and D differentiates
+        ``c r_k - y_k``, whose change is ``c (e_k - e_{k-1}) + (c - 1)(y_k - y_{k-1})``.
 
     Returns
     -------
@@ -141,19 +182,29 @@ def pid_update(error, measured, integral, previous_error, previous_measured, pre
     ...                      -10.0, 10.0, 0, False, 0.0, 100.0)
     >>> print(f"{u:.2f} {E:.4f} {D:.1f}")   # 20*0.1 + 40*0.001 + 2*10 = 22.04, clipped
     10.00 0.0010 10.0
+
+    Setpoint weights b = 0.5, c = 0 on the same sample: P acts on 0.5 * 0.1, and no kick.
+
+    >>> u, E, D = pid_update(0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 40.0, 2.0, 0.01,
+    ...                      -10.0, 10.0, 0, False, 0.0, 100.0, 0.5, 0.0)
+    >>> print(f"{u:.2f} {E:.4f} {D:.1f}")   # 20*0.05 + 40*0.001 + 2*0 = 1.04
+    1.04 0.0010 0.0
     """
     new_integral = integral + error * dt
     if on_measurement:
         raw = -(measured - previous_measured) / dt
-    else:
+    elif d_weight == 1.0:
         raw = (error - previous_error) / dt
+    else:
+        raw = (d_weight * (error - previous_error) + (d_weight - 1.0) * (measured - previous_measured)) / dt
     derivative = filter_coefficient * previous_derivative + (1.0 - filter_coefficient) * raw
-    u = kp * error + ki * new_integral + kd * derivative
+    proportional = error if p_weight == 1.0 else error + (p_weight - 1.0) * (error + measured)
+    u = kp * proportional + ki * new_integral + kd * derivative
     clipped = min(max(u, u_min), u_max)
     if anti_windup_code == CLAMPING and clipped != u and error * (u - clipped) > 0.0:
         # Integrating this sample would only drive the output further into the limit.
         new_integral = integral
-        u = kp * error + ki * new_integral + kd * derivative
+        u = kp * proportional + ki * new_integral + kd * derivative
         clipped = min(max(u, u_min), u_max)
     elif anti_windup_code == BACK_CALCULATION and ki > 0.0:
         excess = tracking_gain * dt * (clipped - u)
@@ -176,7 +227,8 @@ class PID:
         Symmetric output limit: the output is clipped to ``[-limit, limit]``.
         ``None`` or ``inf`` means no limit.
     options : PIDOptions, optional
-        Anti-windup, derivative mode and filter; the default is the paper's controller.
+        Anti-windup, derivative mode and filter, setpoint weights; the default is the
+        paper's controller.
 
     Examples
     --------
@@ -218,8 +270,30 @@ class PID:
         self.previous_derivative = np.zeros(n)
         self.previous_measured = None
 
-    def step(self, setpoint, measured):
-        """Advance one sample and return the output (the clipped torque), shape (n_joints,)."""
+    def preload(self, torque) -> None:
+        """Start the integral term at ``torque`` (N m per joint): ``Ki E = torque`` where ``Ki > 0``.
+
+        The bumpless start: with the gravity torque of the start pose the
+        controller's first output already holds the arm, and the integral
+        does not have to wind up to it. Joints with ``Ki = 0`` keep no integral.
+
+        >>> pid = PID(kp=[0, 0], ki=[40, 0], kd=[0, 0], dt=0.01)
+        >>> pid.preload([2.0, 1.0])
+        >>> pid.step(setpoint=[0.0, 0.0], measured=[0.0, 0.0])
+        array([2., 0.])
+        """
+        torque = real_array("torque", torque, allowed="finite torques in N m, one per joint")
+        if torque.shape != self.kp.shape:
+            raise ValueError(f"torque must hold one value per joint, shape {self.kp.shape}; got shape {torque.shape}.")
+        self.integral = np.array([torque[j] / self.ki[j] if self.ki[j] > 0 else 0.0 for j in range(torque.shape[0])])
+
+    def step(self, setpoint, measured, limits=None):
+        """Advance one sample and return the output (the clipped torque), shape (n_joints,).
+
+        ``limits``, if given, is ``(u_min, u_max)`` for this sample only (arrays
+        of one value per joint, ``u_min < u_max``), in place of ``+-limit``: the
+        speed-dependent limits of a motor (:meth:`~twolink_lib.joint.Actuator.torque_limits`).
+        """
         setpoint, measured = (real_array(name, value, allowed="finite angles in rad, one per joint")
                               for name, value in (("setpoint", setpoint), ("measured", measured)))
         for name, value in (("setpoint", setpoint), ("measured", measured)):
@@ -229,14 +303,27 @@ class PID:
         if self.previous_measured is None:
             # No history yet: the derivative on the measurement starts at zero.
             self.previous_measured = measured.copy()
+        low, high = (-self.limit, self.limit) if limits is None else self._limits(limits)
         u = np.empty_like(self.kp)
         for j in range(u.shape[0]):
             error = setpoint[j] - measured[j]
             u[j], self.integral[j], self.previous_derivative[j] = pid_update(
                 error, measured[j], self.integral[j], self.previous_error[j], self.previous_measured[j],
                 self.previous_derivative[j], self.kp[j], self.ki[j], self.kd[j], self.dt,
-                -self.limit[j], self.limit[j], *self._codes)
+                low[j], high[j], *self._codes)
             self.previous_error[j] = error
         self.previous_measured = measured.copy()
         return u
 
+    def _limits(self, limits):
+        """``(u_min, u_max)`` of one sample as two arrays, one value per joint, or a ValueError."""
+        try:
+            low, high = (real_array(name, value, allowed="finite torques in N m, one per joint")
+                         for name, value in zip(("limits[0]", "limits[1]"), limits))
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"limits = {limits!r} is not allowed: give (u_min, u_max), one value per joint each "
+                             f"({error}).") from None
+        if low.shape != self.kp.shape or high.shape != self.kp.shape or not (low <= high).all():
+            raise ValueError(f"limits = {limits!r} is not allowed: give (u_min, u_max) with u_min <= u_max, "
+                             f"one value per joint each, shape {self.kp.shape}.")
+        return low, high

@@ -1,8 +1,8 @@
 """What to simulate: one frozen dataclass that fixes a whole closed-loop run.
 
 This module owns :class:`Scenario` (arm, reference path, gains, sample time,
-duration, torque limit, initial state, elbow branch and PID options, all
-validated on construction) and :func:`paper_scenario`, the canonical run of
+duration, torque limit, initial state, elbow branch, PID options and the
+real joint's actuator and sensor, all validated on construction) and :func:`paper_scenario`, the canonical run of
 the course: the paper's Python script with the reference sampled at ``t_k``.
 """
 
@@ -16,6 +16,7 @@ import numpy as np
 
 from ._validation import distinct, joint_gains, real_number, real_vector
 from .arm import PAPER_ARM, ArmParams
+from .joint import Actuator, Sensor, actuator_pair
 from .kinematics import ELBOW_BRANCHES
 from .pid import PIDOptions
 from .trajectory import PAPER_PATH, LineDwellCircle
@@ -54,7 +55,18 @@ class Scenario:
     elbow : {"down", "up"}
         Inverse-kinematics branch of the joint reference.
     pid : PIDOptions
-        Anti-windup, derivative mode and filter (default: the paper's plain PID).
+        Anti-windup, derivative mode and filter, setpoint weights, bumpless
+        start (default: the paper's plain PID).
+    actuator : Actuator or (Actuator, Actuator) or None
+        A DC motor behind a gearbox on each joint (one for both, or a pair,
+        stored as a pair): its reflected inertia and friction join the arm's,
+        and each torque is also clipped to what the voltage limit allows at
+        the joint speed of ``t_k``, within ``torque_limit``
+        (:mod:`twolink_lib.joint`). ``None`` (the default): the ideal joint,
+        any torque within ``torque_limit``.
+    sensor : Sensor or None
+        What the controller reads: the joint angles with seeded noise added,
+        rounded to the encoder's counts. ``None`` (the default): the exact angles.
 
     Examples
     --------
@@ -79,8 +91,14 @@ class Scenario:
     initial_state: tuple[float, float, float, float] = (math.pi / 2, 0.0, 0.0, 0.0)
     elbow: str = "down"
     pid: PIDOptions = field(default_factory=PIDOptions)
+    actuator: tuple[Actuator, Actuator] | None = None
+    sensor: Sensor | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "actuator", actuator_pair("Scenario.actuator", self.actuator))
+        if self.sensor is not None and not isinstance(self.sensor, Sensor):
+            raise TypeError(f"Scenario.sensor must be a Sensor or None, not {type(self.sensor).__name__}; "
+                            "for example Sensor(counts_per_revolution=4096).")
         if not isinstance(self.arm, ArmParams):
             raise TypeError(f"Scenario.arm must be an ArmParams, not {type(self.arm).__name__}.")
         if not isinstance(self.path, LineDwellCircle):
