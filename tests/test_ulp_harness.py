@@ -13,7 +13,7 @@ import numpy as np
 from twolink_lib import PAPER_ARM, forward_kinematics, paper_scenario, simulate
 print(repr(float(np.cos(0.3))))
 print(repr(float(forward_kinematics([0.3, 0.0], PAPER_ARM)[0])))   # 0.25 cos + 0.25 cos: exact scaling
-print(repr(float(simulate(paper_scenario()).q[-1, 0])))
+print(repr(float(simulate(paper_scenario()).q[:, 0].sum())))   # the whole run: one sample may round back
 """
 
 
