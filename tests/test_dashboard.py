@@ -1,5 +1,6 @@
 """The tuning dashboard without a browser: its pure model, its presets, its plots, its widgets."""
 
+import dataclasses
 import math
 import os
 import re
@@ -549,3 +550,34 @@ def test_the_heat_map_panel_computes_only_when_open(ipympl_backend):
     assert dashboard.heat_map.heat.circle_rms.shape == (HEAT_MAP_SMALLEST, HEAT_MAP_SMALLEST)
     assert 0.0 < dashboard._heat_cost < 1.0
     assert f"{HEAT_MAP_SMALLEST} x {HEAT_MAP_SMALLEST} runs" in dashboard.heat_map.axes.get_title()
+
+
+# --- the real-joint panel (lesson 08) ------------------------------------------------------------------
+
+def test_the_real_joint_values_make_the_lesson_08_joint():
+    ideal = scenario_from_values(DEFAULT_VALUES)
+    assert ideal.actuator is None and ideal.sensor is None and ideal.pid.derivative_filter == 0.0
+    real = scenario_from_values({**DEFAULT_VALUES, "gear_ratio": 2.0, "encoder_counts": 1024, "noise_mrad": 1.0,
+                                 "derivative_filter_ms": 10.0})
+    assert [a.gear_ratio for a in real.actuator] == [2.0, 2.0]
+    assert (real.sensor.counts_per_revolution, real.sensor.noise, real.sensor.seed) == (1024, 1e-3, 0)
+    assert real.pid.derivative_filter == pytest.approx(0.01)
+    state = run_dashboard_model({**DEFAULT_VALUES, "gear_ratio": 2.0})
+    geared = simulate(dataclasses.replace(ideal, actuator=real.actuator))
+    assert not state.diverged and state.result.circle_rms == pytest.approx(geared.circle_rms, rel=1e-6)
+
+
+@pytest.mark.filterwarnings("ignore:Passing unrecognized arguments to super\\(Toolbar\\):DeprecationWarning")
+def test_the_real_joint_panel_drives_the_model(ipympl_backend):
+    from twolink_lib.dashboard import REAL_JOINT_CHOICES, TuningDashboard
+
+    dashboard = TuningDashboard()
+    assert dashboard.panels.titles[1].startswith("Real joint")
+    for name, choices in REAL_JOINT_CHOICES.items():
+        assert dashboard.controls[name].value == choices[0][1] == DEFAULT_VALUES[name]
+    dashboard.controls["gear_ratio"].value = 2.0
+    assert dashboard.state.scenario.actuator is not None and dashboard.preset.value == "(custom)"
+    dashboard.controls["encoder_counts"].value = 256
+    assert dashboard.state.scenario.sensor.counts_per_revolution == 256
+    dashboard.reset_button.click()
+    assert dashboard.state.scenario == paper_scenario()

@@ -35,6 +35,7 @@ import numpy as np
 from .arm import PAPER_ARM
 from .batch import simulate_batch
 from .closed_loop import SimulationError, SimulationResult, simulate
+from .joint import Actuator, Sensor
 from .kinematics import UnreachableTargetError
 from .metrics import TUNING_SPEC, format_metrics
 from .pid import ANTI_WINDUP_MODES, DERIVATIVE_MODES, PIDOptions
@@ -43,7 +44,7 @@ from .scenario import PAPER_GAINS, Scenario, paper_scenario
 from .trajectory import PAPER_PATH, joint_reference
 
 __all__ = ["run_dashboard_model", "scenario_from_values", "metrics_line", "DashboardState", "DashboardFigure",
-           "TuningDashboard", "DEFAULT_VALUES", "PRESETS", "SAMPLE_TIMES", "GAIN_RANGES", "TORQUE_LIMIT_RANGE",
+           "TuningDashboard", "DEFAULT_VALUES", "REAL_JOINT_CHOICES", "PRESETS", "SAMPLE_TIMES", "GAIN_RANGES", "TORQUE_LIMIT_RANGE",
            "T_FINAL", "FIGURE_SIZE", "make_axes", "substeps_for", "STABILITY_LIMITS", "STABILITY_POSES",
            "compute_stability_limits", "slider_maximum", "stability_segments", "HeatMap", "compute_heat_map",
            "heat_map_key", "HeatMapFigure", "HEAT_MAP_PLANES", "HEAT_MAP_SIZE", "heat_map_substeps",
@@ -77,6 +78,21 @@ DEFAULT_VALUES = {
     "ki1": PAPER_GAINS["ki"][0], "ki2": PAPER_GAINS["ki"][1],
     "kd1": PAPER_GAINS["kd"][0], "kd2": PAPER_GAINS["kd"][1],
     "dt": 0.01, "torque_limit": 10.0, "anti_windup": "none", "derivative": "error", "arm_time": 7.0,
+    # The real joint of lesson 08; these defaults are today's ideal joint.
+    "gear_ratio": 0.0, "encoder_counts": 0, "noise_mrad": 0.0, "derivative_filter_ms": 0.0,
+}
+
+#: The real-joint panel's choices, ``(label, value)``: the paper's DC motor behind a gearbox of ratio
+#: N (0: no motor, the ideal joint), encoder counts per revolution (0: exact angles), Gaussian
+#: measurement noise in mrad (seed 0), and the D term's low-pass time constant in ms.
+REAL_JOINT_CHOICES = {
+    "gear_ratio": (("ideal joint, no motor", 0.0), ("motor, N = 1", 1.0), ("motor, N = 2 (lesson 08)", 2.0),
+                   ("motor, N = 5", 5.0), ("motor, N = 10", 10.0)),
+    "encoder_counts": (("exact angles", 0), ("4096 counts/rev", 4096), ("1024 counts/rev", 1024),
+                       ("256 counts/rev", 256)),
+    "noise_mrad": (("no noise", 0.0), ("0.5 mrad", 0.5), ("1 mrad", 1.0), ("3 mrad", 3.0)),
+    "derivative_filter_ms": (("no D filter", 0.0), ("D filter 10 ms", 10.0), ("D filter 20 ms", 20.0),
+                             ("D filter 50 ms", 50.0)),
 }
 
 #: The six gain sliders, in the order of :data:`DEFAULT_VALUES`.
@@ -306,19 +322,26 @@ def scenario_from_values(values: dict) -> Scenario:
     Examples
     --------
     >>> s = scenario_from_values({**DEFAULT_VALUES, "kd2": 0.5, "anti_windup": "clamping"})
-    >>> s.kd, s.pid.anti_windup
-    ((2.0, 0.5), 'clamping')
+    >>> s.kd, s.pid.anti_windup, s.actuator, s.sensor
+    ((2.0, 0.5), 'clamping', None, None)
+    >>> real = scenario_from_values({**DEFAULT_VALUES, "gear_ratio": 2.0, "encoder_counts": 4096})
+    >>> real.actuator[0].gear_ratio, real.sensor.counts_per_revolution
+    (2.0, 4096)
     """
     missing = sorted(set(DEFAULT_VALUES) - set(values))
     unknown = sorted(set(values) - set(DEFAULT_VALUES))
     if missing or unknown:
         raise ValueError(f"dashboard values must have exactly the keys {sorted(DEFAULT_VALUES)}; "
                          f"missing {missing}, unknown {unknown}.")
+    counts, noise = values["encoder_counts"], values["noise_mrad"]
     return dataclasses.replace(
         paper_scenario(),
         kp=(values["kp1"], values["kp2"]), ki=(values["ki1"], values["ki2"]), kd=(values["kd1"], values["kd2"]),
         dt=values["dt"], torque_limit=values["torque_limit"],
-        pid=PIDOptions(anti_windup=values["anti_windup"], derivative=values["derivative"]))
+        pid=PIDOptions(anti_windup=values["anti_windup"], derivative=values["derivative"],
+                       derivative_filter=1e-3 * values["derivative_filter_ms"]),
+        actuator=Actuator(gear_ratio=values["gear_ratio"]) if values["gear_ratio"] > 0 else None,
+        sensor=Sensor(counts_per_revolution=counts or None, noise=1e-3 * noise, seed=0) if counts or noise else None)
 
 
 def metrics_line(result: SimulationResult) -> str:
@@ -958,11 +981,21 @@ class TuningDashboard:
             "slider ranges, the rest as set above); moving one of its two gains moves the marker.")
         self.heat_note.add_class("twolink-legend")
         self.heat_box = widgets.VBox([widgets.HBox([self.plane, self.heat_note])])
+        for name, choices in REAL_JOINT_CHOICES.items():
+            sliders[name] = widgets.Dropdown(options=choices, layout=widgets.Layout(width="230px"))
+            sliders[name].add_class(f"twolink-{name.replace('_', '-')}")
+        joint_note = widgets.HTML(
+            "The paper's DC motor (24 V) behind a gearbox: a torque limit that falls with speed and the "
+            "reflected inertia N<sup>2</sup> J<sub>m</sub>; an encoder's counts and noise, and the D term's "
+            "filter against them (lesson 08).")
+        joint_note.add_class("twolink-legend")
+        self.joint_box = widgets.VBox([
+            widgets.HBox([sliders["gear_ratio"], sliders["encoder_counts"]]),
+            widgets.HBox([sliders["noise_mrad"], sliders["derivative_filter_ms"]]), joint_note])
         # Collapsed at first: the map's 900 runs and its figure cost nothing until someone opens it.
-        self.panels = widgets.Accordion(children=[self.heat_box], selected_index=None,
-                                        titles=("Live heat map: circle RMS over two gains",))
-        # A "real joint" panel (actuator and sensor, lesson 08) goes here as a second child of
-        # self.panels, its values added to DEFAULT_VALUES and read by scenario_from_values.
+        self.panels = widgets.Accordion(children=[self.heat_box, self.joint_box], selected_index=None,
+                                        titles=("Live heat map: circle RMS over two gains",
+                                                "Real joint: motor, gearbox, encoder"))
         self.panels.add_class("twolink-panels")
 
         self._ROUNDED = {name: _decimals(sliders[name].step) for name in (*GAIN_NAMES, "torque_limit", "arm_time")}
