@@ -7,6 +7,7 @@ The hand-written loop itself is checked now, on the paper's PID, against both en
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -125,3 +126,56 @@ def test_computed_torque_on_the_papers_singular_start_is_refused_clearly():
 def test_an_unknown_controller_is_named():
     with pytest.raises(ValueError, match="Scenario.controller"):
         dataclasses.replace(tl.paper_scenario(), controller="lqr")
+
+
+MODEL_ERROR = dataclasses.replace(tl.PAPER_ARM, m1=1.2 * tl.PAPER_ARM.m1, m2=1.2 * tl.PAPER_ARM.m2,
+                                  I1=1.2 * tl.PAPER_ARM.I1, I2=1.2 * tl.PAPER_ARM.I2)
+
+
+@needs_modes
+@pytest.mark.parametrize("controller, gains", [("pid+gravity", {}), ("computed-torque", CT_GAINS)])
+def test_a_wrong_model_equals_the_hand_written_loop_with_that_model(controller, gains):
+    scenario = dataclasses.replace(tl.paper_scenario(), path=SMOOTH, t_final=2.0, controller=controller,
+                                   model=MODEL_ERROR, **gains)
+    result = tl.simulate(scenario)
+    assert np.abs(result.q - hand_loop(scenario, controller)).max() < 1e-6
+    perfect = tl.simulate(dataclasses.replace(scenario, model=None))
+    assert np.abs(result.q - perfect.q).max() > 1e-4   # the model is used, not the real arm
+
+
+@needs_modes
+@pytest.mark.parametrize("controller, gains, options", [
+    ("pid+gravity", {}, tl.PIDOptions(anti_windup="clamping")),
+    ("pid+gravity", {}, tl.PIDOptions(anti_windup="back-calculation", derivative_filter=0.01)),
+    ("computed-torque", CT_GAINS, tl.PIDOptions(derivative_filter=0.005))])
+def test_saturated_modes_with_actuators_and_a_wrong_model_agree_and_respect_the_limits(controller, gains, options):
+    q0 = tl.joint_reference(SMOOTH, [0.0], tl.PAPER_ARM)[0]
+    scenario = dataclasses.replace(tl.paper_scenario(), path=dataclasses.replace(SMOOTH, line_end=2.0), t_final=3.0,
+                                   controller=controller, model=MODEL_ERROR, torque_limit=3.0, pid=options,
+                                   actuator=tl.joint.Actuator(gear_ratio=2.0),
+                                   initial_state=(q0[0] - 0.3, q0[1] + 0.3, 0.0, 0.0), **gains)
+    fast, reference = tl.simulate(scenario), tl.simulate(scenario, engine="reference")
+    assert fast.saturation > 0.01
+    assert np.abs(fast.q - reference.q).max() < 1e-6
+    assert np.abs(fast.tau).max() <= 3.0
+    speed_limits = np.array([[a.torque_limits(w) for a, w in zip(scenario.actuator, rates)] for rates in fast.dq])
+    assert (fast.tau >= speed_limits[..., 0] - 1e-12).all() and (fast.tau <= speed_limits[..., 1] + 1e-12).all()
+    batch = tl.simulate_batch(scenario, kp=[scenario.kp], ki=[scenario.ki], kd=[scenario.kd])
+    assert (batch.peak_torque[0], batch.saturation[0]) == (fast.peak_torque, fast.saturation)
+    assert batch.max_joint_error[0] == fast.max_joint_error
+
+
+@needs_modes
+def test_options_a_mode_cannot_honour_are_refused_by_name():
+    base = dataclasses.replace(tl.paper_scenario(), path=SMOOTH)
+    with pytest.raises(ValueError, match="anti_windup='clamping'.*computed-torque"):
+        dataclasses.replace(base, controller="computed-torque", pid=tl.PIDOptions(anti_windup="clamping"))
+    for controller in ("pid+gravity", "computed-torque"):
+        with pytest.raises(ValueError, match="bumpless_start.*" + re.escape(controller)):
+            dataclasses.replace(base, controller=controller, pid=tl.PIDOptions(bumpless_start=True))
+    with pytest.raises(TypeError, match="Scenario.model must be an ArmParams"):
+        dataclasses.replace(base, model="paper")
+    with pytest.raises(ValueError, match="Scenario.controller = 3 is not allowed"):
+        dataclasses.replace(base, controller=3)
+    # anti-windup acts on the total torque in pid+gravity, so it is allowed there
+    assert dataclasses.replace(base, controller="pid+gravity", pid=tl.PIDOptions(anti_windup="clamping"))

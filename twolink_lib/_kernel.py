@@ -8,7 +8,8 @@ needs to read first:
   the compiled loop takes (the arm and its actuators as
   ``joint.joint_coefficients``, the PID options as ``PIDOptions.codes(dt)``,
   the motors' torque-speed lines, the sensor's resolution and its noise drawn
-  once from its seed);
+  once from its seed, the controller mode's code, its feed-forward per sample
+  and the model's coefficients);
 * :func:`run` (one run) and :func:`run_batch` (one run per gain set, the sets
   spread over the cores), the only callers of the compiled loop;
 * the two ways the loop integrates the arm over one control interval: the
@@ -36,12 +37,18 @@ import numpy as np
 from numba import njit, prange
 from numba.extending import register_jitable
 
-from .dynamics import MAX_ANGLE, MAX_SPEED, gravity_vector
-from .joint import joint_coefficients, joint_torque_limits, loaded_acceleration, quantise
+from .arm import C_B1, C_B2
+from .dynamics import MAX_ANGLE, MAX_SPEED, coriolis_terms, gravity_terms, gravity_vector, mass_terms
+from .joint import C_JR1, C_JR2, joint_coefficients, joint_torque_limits, loaded_acceleration, quantise
 from .pid import pid_update
+from .scenario import CONTROLLERS
+from .trajectory import joint_reference_rates
 
 __all__ = ["KernelArgs", "pack", "run", "run_batch", "ADAPTIVE", "DEFAULT_TOLERANCE", "STEP_BUDGET",
-           "DIVERGED", "TOO_MANY_STEPS"]
+           "DIVERGED", "TOO_MANY_STEPS", "PID_ONLY", "PID_GRAVITY", "COMPUTED_TORQUE", "feedforward"]
+
+#: The controller modes' codes in the kernel: their index in ``scenario.CONTROLLERS``.
+PID_ONLY, PID_GRAVITY, COMPUTED_TORQUE = range(len(CONTROLLERS))
 
 #: ``substeps`` value that asks the loop for error-controlled steps instead of fixed RK4 steps.
 ADAPTIVE = 0
@@ -105,6 +112,10 @@ class KernelArgs(NamedTuple):
     noise: np.ndarray              #: measurement noise per sample, (n, 2) rad, or (0, 2) for none
     resolution: float              #: encoder count in rad, 0 for none
     preload: np.ndarray            #: the integral term's torque at the start (bumpless start), (2,)
+    controller: int                #: PID_ONLY, PID_GRAVITY or COMPUTED_TORQUE
+    feedforward: np.ndarray        #: per sample g_model(q_d) (PID_GRAVITY) or ddq_d (COMPUTED_TORQUE), (n, 2);
+    #: (0, 2) for PID_ONLY
+    model: np.ndarray              #: joint_coefficients(model, actuators), the arm the controller believes in, (13,)
 
 
 def pack(scenario, q_des) -> KernelArgs:
@@ -115,6 +126,8 @@ def pack(scenario, q_des) -> KernelArgs:
     >>> args = pack(s, joint_reference(s.path, s.times, s.arm))
     >>> args.q_des.shape, args.kd, args.anti_windup, args.has_motor, args.noise.shape
     ((1001, 2), array([2. , 0.1]), 0, False, (0, 2))
+    >>> args.controller, args.feedforward.shape
+    (0, (0, 2))
     """
     anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight = \
         scenario.pid.codes(scenario.dt)
@@ -137,7 +150,36 @@ def pack(scenario, q_des) -> KernelArgs:
         on_measurement=on_measurement, filter_coefficient=filter_coefficient, tracking_gain=tracking_gain,
         p_weight=p_weight, d_weight=d_weight, motor=motor, has_motor=actuators is not None,
         noise=np.ascontiguousarray(noise), resolution=0.0 if sensor is None else sensor.resolution,
-        preload=preload)
+        preload=preload, controller=CONTROLLERS.index(scenario.controller),
+        feedforward=feedforward(scenario, q_des),
+        model=joint_coefficients(scenario.arm if scenario.model is None else scenario.model, actuators))
+
+
+def feedforward(scenario, q_des) -> np.ndarray:
+    """The controller mode's feed-forward at every sample, (n, 2), C-ordered; (0, 2) for ``"pid"``.
+
+    ``"pid+gravity"``: the model's gravity torque at the reference,
+    ``g_model(q_d)`` in N m (:func:`~twolink_lib.dynamics.gravity_vector`);
+    ``"computed-torque"``: the reference's joint accelerations ``ddq_d`` in
+    rad/s^2 from the Jacobian (:func:`~twolink_lib.trajectory.joint_reference_rates`),
+    or a ValueError where they do not exist. Both engines are given this array.
+    """
+    if scenario.controller == "pid":
+        return np.zeros((0, 2))
+    if scenario.controller == "pid+gravity":
+        model = scenario.arm if scenario.model is None else scenario.model
+        return np.ascontiguousarray(gravity_vector(q_des, model), dtype=float)
+    try:
+        _, _, ddq_d = joint_reference_rates(scenario.path, scenario.times, scenario.arm, scenario.elbow)
+    except ValueError as error:
+        raise ValueError(f"Scenario.controller = 'computed-torque' needs the reference's joint accelerations, "
+                         f"and this reference has none everywhere ({error}); the paper's constant-speed start "
+                         "from the stretched pose is singular: use path=LineDwellCircle(profile='smooth'), "
+                         "which starts at rest.") from None
+    if not np.isfinite(ddq_d).all():
+        raise ValueError("Scenario.controller = 'computed-torque' needs finite joint accelerations of the "
+                         "reference; this one has none at some sample: use path=LineDwellCircle(profile='smooth').")
+    return np.ascontiguousarray(ddq_d, dtype=float)
 
 
 def run(args: KernelArgs, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_TOLERANCE):
@@ -167,7 +209,24 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
 
 def _joint_args(args: KernelArgs) -> tuple:
     """The real joint's part of the kernel's arguments, in the kernel's order."""
-    return (args.p_weight, args.d_weight, args.motor, args.has_motor, args.noise, args.resolution, args.preload)
+    return (args.p_weight, args.d_weight, args.motor, args.has_motor, args.noise, args.resolution, args.preload,
+            args.controller, args.feedforward, args.model)
+
+
+@register_jitable
+def computed_torque(q1, q2, w1, w2, a1, a2, cm):
+    """``M(q) a + C(q, dq) dq + g(q) + B dq`` (with the rotors' ``diag(Jr)`` in ``M``) for the coefficients ``cm``.
+
+    ``cm`` is :func:`~twolink_lib.joint.joint_coefficients`' vector of the
+    arm the controller believes in; ``a = ddq_d + v``.
+    """
+    m11, m12, m22 = mass_terms(q2, cm)
+    m11, m22 = m11 + cm[C_JR1], m22 + cm[C_JR2]
+    c11, c12, c21, c22 = coriolis_terms(q2, w1, w2, cm)
+    g1, g2 = gravity_terms(q1, q2, cm)
+    tau1 = m11 * a1 + m12 * a2 + (c11 * w1 + c12 * w2) + g1 + cm[C_B1] * w1
+    tau2 = m12 * a1 + m22 * a2 + (c21 * w1 + c22 * w2) + g2 + cm[C_B2] * w2
+    return tau1, tau2
 
 
 @register_jitable
@@ -303,13 +362,19 @@ def _adaptive_interval(q1, q2, w1, w2, u1, u2, c, dt, h, tolerance):
 @njit(cache=True)
 def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                  anti_windup, on_measurement, filter_coefficient, tracking_gain,
-                 p_weight, d_weight, motor, has_motor, noise, resolution, preload):
+                 p_weight, d_weight, motor, has_motor, noise, resolution, preload,
+                 controller, feedforward, model):
     """The control loop, in plain float maths.
 
     The controller reads the angles with ``noise[k]`` added (when there is
     any) and rounded to ``resolution`` (when > 0); each torque is clipped to
     ``+-limit`` and, with ``has_motor``, to the motor's torque-speed line at
     the joint speed of ``t_k``. The integral starts at ``preload / ki``.
+    ``controller`` PID_GRAVITY adds ``feedforward[k]`` (``g(q_d)``) to the
+    PID, whose limits are shifted by it; COMPUTED_TORQUE takes the PID's
+    unclipped output ``v`` and applies :func:`computed_torque` of ``model``
+    at the measured angles and the joint rates with ``ddq_d + v``,
+    ``feedforward[k]`` being ``ddq_d``.
 
     Between samples: ``substeps`` RK4 steps, or with ``substeps = 0``
     Dormand-Prince steps whose local error stays within ``tolerance``.
@@ -326,6 +391,7 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
     previous_error = np.zeros(2)
     previous_derivative = np.zeros(2)
     previous_measured = np.zeros(2)
+    lows, highs = np.zeros(2), np.zeros(2)   # this sample's torque limits per joint
     q1, q2, w1, w2 = x0[0], x0[1], x0[2], x0[3]
     h = dt   # the adaptive steps' proposal, carried from one interval to the next
     for k in range(n):
@@ -343,13 +409,26 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
             low, high = -limit, limit
             if has_motor:
                 low, high = joint_torque_limits(motor[j, 0], motor[j, 1], motor[j, 2], speed[j], limit)
+            lows[j], highs[j] = low, high
+            shift = 0.0   # subtracting 0.0 changes no bit: the paper's PID as before
+            if controller == PID_GRAVITY:
+                shift = feedforward[k, j]
+            elif controller == COMPUTED_TORQUE:
+                low, high = -math.inf, math.inf
             error = q_des[k, j] - measured[j]
             tau[k, j], integral[j], previous_derivative[j] = pid_update(
                 error, measured[j], integral[j], previous_error[j], previous_measured[j],
-                previous_derivative[j], kp[j], ki[j], kd[j], dt, low, high,
+                previous_derivative[j], kp[j], ki[j], kd[j], dt, low - shift, high - shift,
                 anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight)
+            if controller == PID_GRAVITY:
+                tau[k, j] = min(max(tau[k, j] + shift, lows[j]), highs[j])
             previous_error[j] = error
             previous_measured[j] = measured[j]
+        if controller == COMPUTED_TORQUE:
+            t1, t2 = computed_torque(m1, m2, w1, w2, feedforward[k, 0] + tau[k, 0], feedforward[k, 1] + tau[k, 1],
+                                     model)
+            tau[k, 0] = min(max(t1, lows[0]), highs[0])
+            tau[k, 1] = min(max(t2, lows[1]), highs[1])
         if k == n - 1:
             break
         u1, u2 = tau[k, 0], tau[k, 1]
@@ -370,7 +449,8 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
 @njit(parallel=True, cache=True)
 def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                        anti_windup, on_measurement, filter_coefficient, tracking_gain,
-                       p_weight, d_weight, motor, has_motor, noise, resolution, preload):
+                       p_weight, d_weight, motor, has_motor, noise, resolution, preload,
+                       controller, feedforward, model):
     """The fast engine's loop once per gain set (rows of kp, ki, kd), the sets run in parallel.
 
     Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,), reason (m,))``.
@@ -384,7 +464,8 @@ def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
         states[i], tau[i], failed_at[i], reason[i] = _closed_loop(
             q_des, x0, c, kp[i], ki[i], kd[i], dt, limit, substeps, tolerance,
             anti_windup, on_measurement, filter_coefficient, tracking_gain,
-            p_weight, d_weight, motor, has_motor, noise, resolution, preload)
+            p_weight, d_weight, motor, has_motor, noise, resolution, preload,
+            controller, feedforward, model)
     return states, tau, failed_at, reason
 
 

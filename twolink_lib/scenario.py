@@ -14,14 +14,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import distinct, joint_gains, real_number, real_vector
+from ._validation import distinct, instance, joint_gains, real_number, real_vector
 from .arm import PAPER_ARM, ArmParams
 from .joint import Actuator, Sensor, actuator_pair
 from .kinematics import ELBOW_BRANCHES
 from .pid import PIDOptions
 from .trajectory import PAPER_PATH, LineDwellCircle
 
-__all__ = ["Scenario", "paper_scenario", "PAPER_GAINS", "paper_tool_scenarios", "PAPER_REPOSITORY"]
+__all__ = ["Scenario", "paper_scenario", "PAPER_GAINS", "paper_tool_scenarios", "PAPER_REPOSITORY", "CONTROLLERS"]
+
+#: The control laws a :class:`Scenario` can run (``Scenario.controller``), lesson 09:
+#: ``"pid"`` (the paper's), ``"pid+gravity"`` (the PID plus the gravity torque of the
+#: reference, ``g(q_d)``) and ``"computed-torque"`` (``M(q)(ddq_d + v) + C(q, dq) dq + g(q) + B dq``
+#: with ``v`` the PID's output on the error). Their index is their code in the compiled kernel.
+CONTROLLERS = ("pid", "pid+gravity", "computed-torque")
 
 # t_final / dt counts as whole within this relative tolerance (round-off of the division only).
 _WHOLE_TOLERANCE = 1e-9
@@ -67,6 +73,28 @@ class Scenario:
     sensor : Sensor or None
         What the controller reads: the joint angles with seeded noise added,
         rounded to the encoder's counts. ``None`` (the default): the exact angles.
+    controller : {"pid", "pid+gravity", "computed-torque"}
+        The control law (:data:`CONTROLLERS`, lesson 09). ``"pid"`` (the
+        default): the paper's PID, ``tau = clip(u)``. ``"pid+gravity"``:
+        ``tau = clip(u + g(q_d))``, the PID plus the gravity torque of the
+        reference; the PID's own limits are shifted by ``-g(q_d)``, so any
+        anti-windup acts on the total torque. ``"computed-torque"``:
+        ``tau = clip(M(q)(ddq_d + v) + C(q, dq) dq + g(q) + B dq)``, ``v``
+        the PID's unclipped output on the error, so the PID's gains act on the
+        error dynamics ``e'' = -v``; ``q`` is what the controller reads (the
+        sensor's angles), ``dq`` the joint rates; ``ddq_d`` comes from the
+        Jacobian (:func:`~twolink_lib.trajectory.joint_reference_rates`), so
+        the reference needs finite joint rates (``LineDwellCircle(profile="smooth")``
+        for the paper's start), and the anti-windup options and the bumpless
+        start are refused in this mode (the PID's output is an acceleration, not
+        a torque). Both feed-forward modes refuse ``PIDOptions(bumpless_start=True)``:
+        the feed-forward supplies the gravity torque already. Every torque is
+        still clipped to ``torque_limit`` and to the actuators' limits.
+    model : ArmParams or None
+        The arm the controller believes in, for ``g`` and for ``M, C, g, B``
+        (with the actuators' reflected inertia and friction, which the
+        controller knows); ``None`` (the default): the real ``arm``, a
+        perfect model. Not used by ``"pid"``.
 
     Examples
     --------
@@ -93,6 +121,8 @@ class Scenario:
     pid: PIDOptions = field(default_factory=PIDOptions)
     actuator: tuple[Actuator, Actuator] | None = None
     sensor: Sensor | None = None
+    controller: str = "pid"
+    model: ArmParams | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "actuator", actuator_pair("Scenario.actuator", self.actuator))
@@ -138,6 +168,28 @@ class Scenario:
         if not isinstance(self.elbow, str) or self.elbow not in ELBOW_BRANCHES:
             raise ValueError(f"Scenario.elbow = {self.elbow!r} is not allowed: use 'down' (the paper's, "
                              "theta2 >= 0) or 'up'.")
+        self._check_controller()
+
+    def _check_controller(self) -> None:
+        """``controller`` one of :data:`CONTROLLERS`, ``model`` an arm or None, and no PID option the mode cannot honour."""
+        if not isinstance(self.controller, str) or self.controller not in CONTROLLERS:
+            raise ValueError(f"Scenario.controller = {self.controller!r} is not allowed: choose one of "
+                             f"{', '.join(repr(c) for c in CONTROLLERS)} ('pid' is the paper's).")
+        if self.model is not None:
+            instance("Scenario.model", self.model, ArmParams, "dataclasses.replace(PAPER_ARM, m2=0.6), or None "
+                     "for the real arm")
+        if self.controller == "pid":
+            return
+        if self.pid.bumpless_start:
+            raise ValueError(f"PIDOptions(bumpless_start=True) is not allowed with Scenario.controller = "
+                             f"{self.controller!r}: its feed-forward supplies the gravity torque already; "
+                             "use bumpless_start with controller='pid'.")
+        if self.controller == "computed-torque" and self.pid.anti_windup != "none":
+            raise ValueError(f"PIDOptions(anti_windup={self.pid.anti_windup!r}) is not allowed with "
+                             "Scenario.controller = 'computed-torque': the PID's output there is an "
+                             "acceleration, not the clipped torque, so there is nothing for it to track; "
+                             "use anti_windup='none', or 'pid+gravity', whose anti-windup acts on the total "
+                             "torque.")
 
     @property
     def n_samples(self) -> int:
