@@ -1,0 +1,383 @@
+"""The dashboard's widgets: the thin ipywidgets layer over the model and the figures.
+
+This module owns :class:`TuningDashboard` (gain sliders with their stability bars, the loop's
+options, presets, reset, play, the collapsed heat-map and real-joint panels) and its HTML and
+CSS. ipywidgets is imported only when a dashboard is built, never with the package, and the
+figures need the ipympl backend (``%matplotlib widget``), which the notebook chooses.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+
+import numpy as np
+
+from ..batch import simulate_batch
+from ..pid import ANTI_WINDUP_MODES, DERIVATIVE_MODES
+from .figures import FIGURE_SIZE, HEAT_MAP_FIGURE_SIZE, DashboardFigure, HeatMapFigure
+from .model import (
+    DEFAULT_VALUES,
+    GAIN_NAMES,
+    GAIN_RANGES,
+    HEAT_MAP_BUDGET,
+    HEAT_MAP_COST,
+    HEAT_MAP_PLANES,
+    HEAT_MAP_SIZE,
+    HEAT_MAP_SMALLEST,
+    PRESETS,
+    REAL_JOINT_CHOICES,
+    SAMPLE_TIMES,
+    STABILITY_COLOURS,
+    STABILITY_DT,
+    STABILITY_LIMITS,
+    T_FINAL,
+    TORQUE_LIMIT_RANGE,
+    DashboardState,
+    compute_heat_map,
+    gain_label,
+    heat_map_key,
+    heat_map_substeps,
+    run_dashboard_model,
+    stability_segments,
+)
+
+
+def _band_html(name: str, limits: dict = STABILITY_LIMITS, dimmed: bool = False) -> str:
+    """A thin coloured bar with the upper limits written on it and a tick at the paper's value."""
+    low, high, _ = GAIN_RANGES[name]
+    span = high - low
+
+    def place(value):
+        return f"{100 * (value - low) / span:.2f}%"
+
+    parts = []
+    for start, end, stable in stability_segments(name, limits):
+        parts.append(f'<div style="position:absolute;left:{place(start)};width:{100 * (end - start) / span:.2f}%;'
+                     f'top:11px;height:5px;background:{STABILITY_COLOURS[stable]}"></div>')
+    words = []
+    for pose, (_, upper) in limits[name].items():
+        words.append(f"{pose} {_limit_text(upper)}")
+        if upper < high:
+            parts.append(f'<span style="position:absolute;left:{place(upper)};top:-1px;transform:translateX(-50%);'
+                         f'white-space:nowrap">{_limit_text(upper)}</span>')
+    paper = DEFAULT_VALUES[name]
+    parts.append(f'<div style="position:absolute;left:{place(paper)};top:8px;width:2px;height:11px;'
+                 f'margin-left:-1px;background:#111"></div>')
+    title = (f"{name}: stable below {', '.join(words)} (the other gains the paper's, "
+             f"{1e3 * STABILITY_DT:g} ms); the tick is the paper's {paper:g}")
+    opacity = 0.35 if dimmed else 1.0
+    return (f'<div class="twolink-band-bar" title="{html.escape(title)}" style="position:relative;height:19px;'
+            f'font-size:10px;line-height:11px;color:#333;opacity:{opacity}">{"".join(parts)}</div>')
+
+
+def _limit_text(value: float) -> str:
+    return f"{value:.3g}" if value < 10 else f"{value:.0f}"
+
+
+# --- the model: widget values in, what to show out ---------------------------------------------
+
+
+def _decimals(step: float) -> int:
+    """Decimals that show every value of a slider with this step: 0.005 -> 3, 0.5 -> 1, 1 -> 0."""
+    return max(0, -int(math.floor(math.log10(step) + 1e-9)))
+
+
+
+
+# --- the widgets --------------------------------------------------------------------------------
+
+#: Frames of the play button: one every 0.1 s of the run, shown every 100 ms (real time).
+PLAY_STEP = 0.1
+PLAY_INTERVAL_MS = 100
+
+# Sizes in pixels, so that the columns wrap predictably: three columns of controls and the bar below
+# them fit 1024 pixels; the controls, the metrics line and the figure fit 720 pixels of height.
+_COLUMN_WIDTH = 296
+_GAIN_LABEL = 34      # px: "Kp1"
+_LOOP_LABEL = 92      # px: "sample time"
+_READOUT = 50         # px: "150.0", "0.185", "10 ms"
+
+# The page's style: readouts that never shrink (a squeezed readout clips its text), tight rows, the
+# bars under the gains aligned with the slider tracks, and the play button's icons drawn as text
+# (Voila's page asks a CDN for the icon font, which a classroom offline cannot reach).
+_STYLE = f"""<style>
+.twolink-app .widget-readout {{ flex: 0 0 {_READOUT}px; min-width: {_READOUT}px; max-width: {_READOUT}px;
+  overflow: visible; text-align: right; }}
+.twolink-app .widget-hslider {{ margin-bottom: 0; }}
+.twolink-app .twolink-band {{ margin: -7px 0 2px 0; }}
+.twolink-app .twolink-band .widget-html-content {{ display: block; line-height: normal; }}
+.twolink-app .jupyter-widgets.widget-play button i.fa {{ font-family: sans-serif; font-style: normal; }}
+.twolink-app .widget-play .fa-play::before {{ content: "\\25B6"; }}
+.twolink-app .widget-play .fa-pause::before {{ content: "\\2016"; }}
+.twolink-app .widget-play .fa-stop::before {{ content: "\\25A0"; }}
+.twolink-app .widget-play .fa-retweet::before {{ content: "\\21BB"; }}
+.twolink-app .twolink-metrics {{ min-height: 2.6em; }}
+.twolink-app .twolink-legend {{ font-size: 11px; line-height: 13px; color: #444; }}
+</style>"""
+
+_BAND_LEGEND = ("Bars: is the sampled loop stable (lesson 07; the other gains the paper's, {:g} ms) at the "
+                'stretched start and bent (t = 6 s)? <b style="color:{}">both</b>, <b style="color:{}">one</b>, '
+                '<b style="color:{}">neither</b>; numbers: upper limits; tick: the paper\'s value.')
+
+
+class TuningDashboard:
+    """The live tuning app: sliders, selectors, presets, reset, play and a live heat map.
+
+    A thin layer: every change of a control reads all the values, calls
+    :func:`run_dashboard_model` and puts the new state on the plots and the
+    metrics line (and, with the heat-map panel open, on the map). Display it as
+    the last expression of a cell (or with ``display(dashboard)``); the controls
+    are in ``.controls``, the whole app is ``.app``.
+
+    Needs the ipympl backend: run ``%matplotlib widget`` before building it.
+
+    Parameters
+    ----------
+    values : dict, optional
+        Starting widget values (default: the paper's, :data:`DEFAULT_VALUES`).
+
+    Raises
+    ------
+    RuntimeError
+        If matplotlib's backend is not ipympl.
+    """
+
+    _PRESET_CUSTOM = "(custom)"
+
+    def __init__(self, values: dict | None = None):
+        import ipywidgets as widgets  # notebook-only dependencies, imported when an app is built
+
+        self._widgets = widgets
+        self._quiet = False
+        self.state = run_dashboard_model(DEFAULT_VALUES if values is None else values)
+        canvas = self._new_canvas(FIGURE_SIZE, "twolink-figure")
+        self.plots = DashboardFigure(canvas.figure, self.state)
+
+        sliders = {}
+        for name in GAIN_NAMES:
+            low, high, step = GAIN_RANGES[name]
+            decimals = _decimals(step)
+            sliders[name] = widgets.FloatSlider(
+                min=low, max=high, step=step, description=f"K{name[1]}{name[2]}", readout_format=f".{decimals}f",
+                continuous_update=True, tooltip=gain_label(name),
+                style={"description_width": f"{_GAIN_LABEL}px"}, layout=widgets.Layout(width=f"{_COLUMN_WIDTH}px"))
+        loop = {"style": {"description_width": f"{_LOOP_LABEL}px"}, "layout": widgets.Layout(width=f"{_COLUMN_WIDTH}px")}
+        sliders["dt"] = widgets.SelectionSlider(
+            options=[(f"{1e3 * dt:g} ms", dt) for dt in SAMPLE_TIMES], description="sample time",
+            continuous_update=False, **loop)
+        low, high, step = TORQUE_LIMIT_RANGE
+        sliders["torque_limit"] = widgets.FloatSlider(
+            min=low, max=high, step=step, description="limit (N m)", readout_format=".1f", continuous_update=True,
+            style={"description_width": "70px"}, layout=widgets.Layout(width=f"{_COLUMN_WIDTH - 30}px"))
+        sliders["anti_windup"] = widgets.Dropdown(options=ANTI_WINDUP_MODES, description="anti-windup", **loop)
+        sliders["derivative"] = widgets.Dropdown(options=DERIVATIVE_MODES, description="D acts on", **loop)
+        sliders["arm_time"] = widgets.FloatSlider(
+            min=0.0, max=T_FINAL, step=0.05, description="arm at t (s)", readout_format=".2f",
+            continuous_update=True, style={"description_width": "84px"}, layout=widgets.Layout(width="310px"))
+        self.limit_switch = widgets.Checkbox(value=True, description="", indent=False, tooltip="limit the torque",
+                                             layout=widgets.Layout(width="24px"))
+        self.play = widgets.Play(min=0, max=int(round(T_FINAL / PLAY_STEP)), step=1, interval=PLAY_INTERVAL_MS,
+                                 show_repeat=False, description="play the arm", layout=widgets.Layout(width="150px"))
+        self.preset = widgets.Dropdown(options=[*PRESETS, self._PRESET_CUSTOM], description="preset",
+                                       style={"description_width": "44px"}, layout=widgets.Layout(width="210px"))
+        self.reset_button = widgets.Button(description="reset", tooltip="back to the paper's gains",
+                                           layout=widgets.Layout(width="64px"))
+        self.metrics = widgets.HTML()
+        self.controls = sliders
+        for name, control in sliders.items():
+            control.add_class(f"twolink-{name.replace('_', '-')}")
+        self.metrics.add_class("twolink-metrics")
+        self.play.add_class("twolink-play")
+        self.bands = {name: widgets.HTML(_band_html(name), layout=widgets.Layout(
+            width=f"{_COLUMN_WIDTH}px", padding=f"0 {_READOUT + 8}px 0 {_GAIN_LABEL + 16}px"))
+            for name in GAIN_NAMES}
+        for name, band in self.bands.items():
+            band.add_class("twolink-band")
+            band.add_class(f"twolink-band-{name}")
+        self.legend = widgets.HTML(_BAND_LEGEND.format(1e3 * STABILITY_DT, *STABILITY_COLOURS.values()))
+        self.legend.add_class("twolink-legend")
+
+        self.heat_map = None                # the HeatMapFigure, built when the panel is first opened
+        self._heat_size = HEAT_MAP_SIZE     # the largest map side allowed
+        self._heat_cost = HEAT_MAP_COST    # s per run, sample and RK4 substep, updated from each map
+        self.plane = widgets.Dropdown(options=list(HEAT_MAP_PLANES.items()), description="plane",
+                                      style={"description_width": "44px"}, layout=widgets.Layout(width="220px"))
+        self.heat_note = widgets.HTML(
+            "Each change of another control recomputes the map (circle RMS of every run over the two gains' "
+            "slider ranges, the rest as set above); moving one of its two gains moves the marker.")
+        self.heat_note.add_class("twolink-legend")
+        self.heat_box = widgets.VBox([widgets.HBox([self.plane, self.heat_note])])
+        for name, choices in REAL_JOINT_CHOICES.items():
+            sliders[name] = widgets.Dropdown(options=choices, layout=widgets.Layout(width="230px"))
+            sliders[name].add_class(f"twolink-{name.replace('_', '-')}")
+        joint_note = widgets.HTML(
+            "The paper's DC motor (24 V) behind a gearbox: a torque limit that falls with speed and the "
+            "reflected inertia N<sup>2</sup> J<sub>m</sub>; an encoder's counts and noise, and the D term's "
+            "filter against them (lesson 08).")
+        joint_note.add_class("twolink-legend")
+        self.joint_box = widgets.VBox([
+            widgets.HBox([sliders["gear_ratio"], sliders["encoder_counts"]]),
+            widgets.HBox([sliders["noise_mrad"], sliders["derivative_filter_ms"]]), joint_note])
+        # Collapsed at first: the map's 900 runs and its figure cost nothing until someone opens it.
+        self.panels = widgets.Accordion(children=[self.heat_box, self.joint_box], selected_index=None,
+                                        titles=("Live heat map: circle RMS over two gains",
+                                                "Real joint: motor, gearbox, encoder"))
+        self.panels.add_class("twolink-panels")
+
+        self._ROUNDED = {name: _decimals(sliders[name].step) for name in (*GAIN_NAMES, "torque_limit", "arm_time")}
+        self._set_controls(self.state.values)
+        for control in (*sliders.values(), self.limit_switch):
+            control.observe(self._on_change, names="value")
+        self.play.observe(self._on_play, names="value")
+        self.preset.observe(self._on_preset, names="value")
+        self.reset_button.on_click(self._on_reset)
+        self.panels.observe(self._on_panel, names="selected_index")
+        self.plane.observe(self._on_plane, names="value")
+
+        column, row = widgets.VBox, widgets.HBox
+        wrap = widgets.Layout(flex_flow="row wrap", align_items="flex-start")
+
+        def gains(joint):
+            return column([item for term in ("kp", "ki", "kd")
+                           for item in (sliders[f"{term}{joint}"], self.bands[f"{term}{joint}"])])
+
+        self.app = column([
+            widgets.HTML(_STYLE),
+            row([
+                gains(1),
+                gains(2),
+                # The loop's options; a controller selector ("pid", "pid+gravity", "computed-torque",
+                # lesson 09) goes at the top of this column, as one more key of DEFAULT_VALUES.
+                column([sliders["dt"], row([self.limit_switch, sliders["torque_limit"]]),
+                        sliders["anti_windup"], sliders["derivative"]]),
+            ], layout=wrap),
+            row([self.preset, self.reset_button, sliders["arm_time"], self.play], layout=wrap),
+            self.legend,
+            self.metrics,
+            canvas,
+            self.panels,
+        ])
+        self.app.add_class("twolink-app")
+        self._show()
+
+    def _new_canvas(self, size, css_class):
+        import matplotlib.pyplot as plt
+
+        with plt.ioff():
+            figure = plt.figure(figsize=size)
+        if not isinstance(figure.canvas, self._widgets.DOMWidget):
+            plt.close(figure)
+            raise RuntimeError("the tuning dashboard draws with the ipympl backend: run `%matplotlib widget` "
+                               "in the notebook before building it (the ipympl package provides it).")
+        canvas = figure.canvas
+        canvas.header_visible = False
+        canvas.footer_visible = False
+        canvas.resizable = False
+        # The axes are fixed on purpose, so pan and zoom are not needed; and the toolbar's icons
+        # come from a CDN in Voila's page, which a classroom offline cannot reach.
+        canvas.toolbar_visible = False
+        canvas.add_class(css_class)
+        return canvas
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.app._repr_mimebundle_(**kwargs)
+
+    def values(self) -> dict:
+        """The current widget values, as :func:`run_dashboard_model` takes them."""
+        values = {name: control.value for name, control in self.controls.items()}
+        # A slider's view sends back its value snapped to its steps (0.1 comes back as 0.10000000000000002):
+        # rounded to the steps' decimals, the paper's values stay the paper's and the presets match.
+        for name, decimals in self._ROUNDED.items():
+            values[name] = round(values[name], decimals)
+        if not self.limit_switch.value:
+            values["torque_limit"] = math.inf
+        return values
+
+    def _set_controls(self, values: dict) -> None:
+        """Move the controls to ``values`` without a run for each one."""
+        self._quiet = True
+        try:
+            for name, control in self.controls.items():
+                if name == "torque_limit" and math.isinf(values[name]):
+                    continue
+                if name in self._ROUNDED and round(control.value, self._ROUNDED[name]) == values[name]:
+                    # Already there up to the view's snapping: writing it would send the view a value
+                    # that it snaps and sends back, again and again, racing the user's key presses.
+                    continue
+                control.value = values[name]
+            self.limit_switch.value = math.isfinite(values["torque_limit"])
+            self.controls["torque_limit"].disabled = not self.limit_switch.value
+            self.play.value = int(round(values["arm_time"] / PLAY_STEP))
+            matching = [name for name, preset in PRESETS.items()
+                        if all(preset[key] == values[key] for key in preset if key != "arm_time")]
+            self.preset.value = matching[0] if matching else self._PRESET_CUSTOM
+            dimmed = values["dt"] != STABILITY_DT
+            for name, band in self.bands.items():
+                band.value = _band_html(name, dimmed=dimmed)
+        finally:
+            self._quiet = False
+
+    def _show(self) -> None:
+        self.plots.show(self.state)
+        self.plots.redraw()
+        colour = "#b00020" if self.state.diverged else "inherit"
+        self.metrics.value = (f'<span style="color: {colour}; font-size: 1.15em; font-weight: 600">'
+                              f'{html.escape(self.state.message)}</span>')
+        self._update_heat_map()
+
+    def _run(self, values: dict, last: DashboardState | None) -> None:
+        self.state = run_dashboard_model(values, last)
+        self._set_controls(values)
+        self._show()
+
+    def _on_change(self, change) -> None:
+        if not self._quiet:
+            self._run(self.values(), self.state)
+
+    def _on_play(self, change) -> None:
+        # The play button steps the arm-time slider; that slider's change redraws the arm alone.
+        if not self._quiet:
+            self.controls["arm_time"].value = min(T_FINAL, change["new"] * PLAY_STEP)
+
+    def _on_preset(self, change) -> None:
+        if not self._quiet and change["new"] in PRESETS:
+            self._run({**PRESETS[change["new"]], "arm_time": self.controls["arm_time"].value}, self.state)
+
+    def _on_reset(self, button) -> None:
+        # Back to the paper's run, with no faint previous run to compare with.
+        self._run(DEFAULT_VALUES, None)
+
+    # The heat map: built on first opening, recomputed only while its panel is open.
+
+    def _on_panel(self, change) -> None:
+        self._update_heat_map()
+
+    def _on_plane(self, change) -> None:
+        self._update_heat_map()
+
+    def _update_heat_map(self) -> None:
+        if self.panels.selected_index != 0:
+            return
+        values = self.state.values
+        plane = self.plane.value
+        if self.heat_map is not None and self.heat_map.heat.key == heat_map_key(values, plane):
+            self.heat_map.move_marker(values)
+        else:
+            if self.heat_map is None:
+                simulate_batch(self.state.scenario, *([self.state.scenario.kp], [self.state.scenario.ki],
+                                                      [self.state.scenario.kd]))   # load the compiled loop
+            # As many runs as fit the budget on this machine at this sample time: the cost of a run is
+            # about proportional to its samples times its RK4 substeps, measured on the last map.
+            steps = self.state.scenario.n_samples * heat_map_substeps(self.state.scenario.dt)
+            size = int(np.clip(math.sqrt(HEAT_MAP_BUDGET / (self._heat_cost * steps)), HEAT_MAP_SMALLEST,
+                               self._heat_size))
+            heat = compute_heat_map(values, plane, size)
+            self._heat_cost = heat.seconds / (heat.circle_rms.size * steps)
+            if self.heat_map is None:
+                canvas = self._new_canvas(HEAT_MAP_FIGURE_SIZE, "twolink-heat-map")
+                self.heat_map = HeatMapFigure(canvas.figure, heat, values)
+                self.heat_box.children = (*self.heat_box.children, canvas)
+            else:
+                self.heat_map.show(heat, values)
+        self.heat_map.figure.canvas.draw_idle()
