@@ -93,8 +93,10 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int | None = Non
     """Simulate ``scenario`` once per PID gain set and return the metrics of every run.
 
     Everything but the gains comes from ``scenario`` (arm, path, ``dt``,
-    torque limit, initial state, elbow, PID options); ``scenario.kp``,
-    ``.ki`` and ``.kd`` are ignored.
+    torque limit, initial state, elbow, PID options, actuator and sensor,
+    controller mode and model); ``scenario.kp``, ``.ki`` and ``.kd`` are
+    ignored. Under ``controller="computed-torque"`` the gains act on the
+    error dynamics.
 
     Parameters
     ----------

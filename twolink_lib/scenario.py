@@ -1,8 +1,9 @@
 """What to simulate: one frozen dataclass that fixes a whole closed-loop run.
 
 This module owns :class:`Scenario` (arm, reference path, gains, sample time,
-duration, torque limit, initial state, elbow branch, PID options and the
-real joint's actuator and sensor, all validated on construction) and :func:`paper_scenario`, the canonical run of
+duration, torque limit, initial state, elbow branch, PID options, the
+real joint's actuator and sensor, the controller mode and the model it
+believes in, all validated on construction) and :func:`paper_scenario`, the canonical run of
 the course: the paper's Python script with the reference sampled at ``t_k``.
 """
 
