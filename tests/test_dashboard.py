@@ -581,3 +581,17 @@ def test_the_real_joint_panel_drives_the_model(ipympl_backend):
     assert dashboard.state.scenario.sensor.counts_per_revolution == 256
     dashboard.reset_button.click()
     assert dashboard.state.scenario == paper_scenario()
+
+
+# --- the controller selector (lesson 09) --------------------------------------------------------------
+
+def test_the_controller_and_reference_selectors_make_lesson_09s_runs():
+    from twolink_lib.dashboard import CONTROLLER_CHOICES, PROFILE_CHOICES
+
+    assert [value for _, value in CONTROLLER_CHOICES] == ["pid", "pid+gravity", "computed-torque"]
+    assert [value for _, value in PROFILE_CHOICES] == ["constant", "smooth"]
+    fed = run_dashboard_model({**DEFAULT_VALUES, "controller": "pid+gravity", "profile": "smooth"})
+    assert fed.scenario.controller == "pid+gravity" and fed.scenario.path.profile == "smooth"
+    assert not fed.diverged and fed.result.circle_rms < 1e-3 < run_dashboard_model(DEFAULT_VALUES).result.circle_rms
+    refused = run_dashboard_model({**DEFAULT_VALUES, "controller": "computed-torque"}, fed)
+    assert refused.diverged and "profile='smooth'" in refused.message and refused.result is fed.result

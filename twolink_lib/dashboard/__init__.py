@@ -28,6 +28,7 @@ runs), ``figures`` (the plots), ``app`` (the widgets). Every public name is impo
 from .app import TuningDashboard
 from .figures import FIGURE_SIZE, DashboardFigure, HeatMapFigure, make_axes
 from .model import (
+    CONTROLLER_CHOICES,
     DEFAULT_VALUES,
     GAIN_NAMES,
     GAIN_RANGES,
@@ -35,6 +36,7 @@ from .model import (
     HEAT_MAP_SIZE,
     HEAT_MAP_SMALLEST,
     PRESETS,
+    PROFILE_CHOICES,
     REAL_JOINT_CHOICES,
     SAMPLE_TIMES,
     STABILITY_LIMITS,
@@ -58,4 +60,4 @@ from .model import (
     torque_axis_limit,
 )
 
-__all__ = ["run_dashboard_model", "scenario_from_values", "metrics_line", "DashboardState", "DashboardFigure", "TuningDashboard", "DEFAULT_VALUES", "REAL_JOINT_CHOICES", "PRESETS", "SAMPLE_TIMES", "GAIN_RANGES", "TORQUE_LIMIT_RANGE", "T_FINAL", "FIGURE_SIZE", "make_axes", "substeps_for", "STABILITY_LIMITS", "STABILITY_POSES", "compute_stability_limits", "slider_maximum", "stability_segments", "HeatMap", "compute_heat_map", "heat_map_key", "HeatMapFigure", "HEAT_MAP_PLANES", "HEAT_MAP_SIZE", "heat_map_substeps", "hand_error", "torque_axis_limit", "GAIN_NAMES", "HEAT_MAP_SMALLEST", "gain_label"]
+__all__ = ["run_dashboard_model", "scenario_from_values", "metrics_line", "DashboardState", "DashboardFigure", "TuningDashboard", "DEFAULT_VALUES", "REAL_JOINT_CHOICES", "CONTROLLER_CHOICES", "PROFILE_CHOICES", "PRESETS", "SAMPLE_TIMES", "GAIN_RANGES", "TORQUE_LIMIT_RANGE", "T_FINAL", "FIGURE_SIZE", "make_axes", "substeps_for", "STABILITY_LIMITS", "STABILITY_POSES", "compute_stability_limits", "slider_maximum", "stability_segments", "HeatMap", "compute_heat_map", "heat_map_key", "HeatMapFigure", "HEAT_MAP_PLANES", "HEAT_MAP_SIZE", "heat_map_substeps", "hand_error", "torque_axis_limit", "GAIN_NAMES", "HEAT_MAP_SMALLEST", "gain_label"]

@@ -17,6 +17,7 @@ from ..batch import simulate_batch
 from ..pid import ANTI_WINDUP_MODES, DERIVATIVE_MODES
 from .figures import FIGURE_SIZE, HEAT_MAP_FIGURE_SIZE, DashboardFigure, HeatMapFigure
 from .model import (
+    CONTROLLER_CHOICES,
     DEFAULT_VALUES,
     GAIN_NAMES,
     GAIN_RANGES,
@@ -26,6 +27,7 @@ from .model import (
     HEAT_MAP_SIZE,
     HEAT_MAP_SMALLEST,
     PRESETS,
+    PROFILE_CHOICES,
     REAL_JOINT_CHOICES,
     SAMPLE_TIMES,
     STABILITY_COLOURS,
@@ -170,6 +172,8 @@ class TuningDashboard:
         sliders["torque_limit"] = widgets.FloatSlider(
             min=low, max=high, step=step, description="limit (N m)", readout_format=".1f", continuous_update=True,
             style={"description_width": "70px"}, layout=widgets.Layout(width=f"{_COLUMN_WIDTH - 30}px"))
+        sliders["controller"] = widgets.Dropdown(options=CONTROLLER_CHOICES, description="controller", **loop)
+        sliders["profile"] = widgets.Dropdown(options=PROFILE_CHOICES, description="reference", **loop)
         sliders["anti_windup"] = widgets.Dropdown(options=ANTI_WINDUP_MODES, description="anti-windup", **loop)
         sliders["derivative"] = widgets.Dropdown(options=DERIVATIVE_MODES, description="D acts on", **loop)
         sliders["arm_time"] = widgets.FloatSlider(
@@ -247,9 +251,8 @@ class TuningDashboard:
             row([
                 gains(1),
                 gains(2),
-                # The loop's options; a controller selector ("pid", "pid+gravity", "computed-torque",
-                # lesson 09) goes at the top of this column, as one more key of DEFAULT_VALUES.
-                column([sliders["dt"], row([self.limit_switch, sliders["torque_limit"]]),
+                # The loop's options, the controller and the reference's schedule (lesson 09) first.
+                column([sliders["controller"], sliders["profile"], sliders["dt"], row([self.limit_switch, sliders["torque_limit"]]),
                         sliders["anti_windup"], sliders["derivative"]]),
             ], layout=wrap),
             row([self.preset, self.reset_button, sliders["arm_time"], self.play], layout=wrap),

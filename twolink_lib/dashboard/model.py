@@ -57,7 +57,16 @@ DEFAULT_VALUES = {
     "dt": 0.01, "torque_limit": 10.0, "anti_windup": "none", "derivative": "error", "arm_time": 7.0,
     # The real joint of lesson 08; these defaults are today's ideal joint.
     "gear_ratio": 0.0, "encoder_counts": 0, "noise_mrad": 0.0, "derivative_filter_ms": 0.0,
+    # Lesson 09: the control law and the reference's schedule; these defaults are the paper's.
+    "controller": "pid", "profile": "constant",
 }
+
+#: The controller selector's choices, ``(label, Scenario.controller)`` (lesson 09).
+CONTROLLER_CHOICES = (("PID (the paper's)", "pid"), ("PID + gravity feed-forward", "pid+gravity"),
+                      ("computed torque", "computed-torque"))
+
+#: The reference's schedule, ``(label, LineDwellCircle.profile)``: computed torque needs the smooth one.
+PROFILE_CHOICES = (("the paper's (constant speed)", "constant"), ("smooth (quintic)", "smooth"))
 
 #: The real-joint panel's choices, ``(label, value)``: the paper's DC motor behind a gearbox of ratio
 #: N (0: no motor, the ideal joint), encoder counts per revolution (0: exact angles), Gaussian
@@ -284,7 +293,8 @@ def scenario_from_values(values: dict) -> Scenario:
         pid=PIDOptions(anti_windup=values["anti_windup"], derivative=values["derivative"],
                        derivative_filter=1e-3 * values["derivative_filter_ms"]),
         actuator=Actuator(gear_ratio=values["gear_ratio"]) if values["gear_ratio"] > 0 else None,
-        sensor=Sensor(counts_per_revolution=counts or None, noise=1e-3 * noise, seed=0) if counts or noise else None)
+        sensor=Sensor(counts_per_revolution=counts or None, noise=1e-3 * noise, seed=0) if counts or noise else None,
+        controller=values["controller"], path=dataclasses.replace(PAPER_PATH, profile=values["profile"]))
 
 
 def metrics_line(result: SimulationResult) -> str:
@@ -343,7 +353,9 @@ def run_dashboard_model(values: dict, last: DashboardState | None = None) -> Das
         try:
             result, previous = simulate(scenario, substeps=substeps_for(scenario.dt)), last_good
             message, diverged = metrics_line(result), False
-        except (SimulationError, UnreachableTargetError) as error:
+        except (SimulationError, UnreachableTargetError, ValueError) as error:
+            # ValueError: a combination the library refuses with a reason, such as computed torque on
+            # the paper's constant-speed start, whose joint reference has no finite rate.
             result, previous = last_good, None if last is None else last.previous
             text = str(error)
             message = f"{text[:1].upper()}{text[1:]} The plots still show the last good run."
