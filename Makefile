@@ -56,7 +56,8 @@ exercises: setup-test
 	$(PY) tools/make_exercises.py
 
 dashboard: setup
-	$(BIN)/voila --no-browser --Voila.ip=127.0.0.1 --port=$(PORT) notebooks/dashboard.ipynb
+	JUPYTER_PATH=$(CURDIR)/share/jupyter $(BIN)/voila --no-browser --Voila.ip=127.0.0.1 --port=$(PORT) \
+		--template=twolink notebooks/dashboard.ipynb
 
 # Needs the network: asks the package index about every pin of both files (no wheel is downloaded).
 check-pins: setup

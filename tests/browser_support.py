@@ -24,6 +24,8 @@ CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--no-first-run"]
 BIN = Path(sys.executable).parent
+# The course's own Voila template (share/jupyter/voila/templates/twolink) is found through JUPYTER_PATH.
+JUPYTER_PATH = Path(__file__).resolve().parent.parent / "share" / "jupyter"
 
 # Installed before any page script runs: remember when each on-screen canvas is painted, so the
 # time from a key press to the redraw can be read in the page's own clock. ipympl paints a view by
@@ -58,7 +60,8 @@ class Server:
         self.port = port
         self.log = log
         environment = {**os.environ, "JUPYTER_RUNTIME_DIR": str(folder / "runtime"),
-                       "JUPYTER_CONFIG_DIR": str(folder / "config"), "PYTHONHASHSEED": "0"}
+                       "JUPYTER_CONFIG_DIR": str(folder / "config"), "PYTHONHASHSEED": "0",
+                       "JUPYTER_PATH": str(JUPYTER_PATH)}
         with open(log, "w") as output:
             self.process = subprocess.Popen(command, cwd=folder, env=environment, stdout=output,
                                             stderr=subprocess.STDOUT)
@@ -106,7 +109,8 @@ def start_lab(folder: Path, token: str) -> Server:
 def start_voila(folder: Path, notebook: str) -> Server:
     """Voila as `make dashboard` starts it, on a free loopback port, serving ``folder / notebook``."""
     port = free_port()
-    command = [str(BIN / "voila"), "--no-browser", "--Voila.ip=127.0.0.1", f"--port={port}", notebook]
+    command = [str(BIN / "voila"), "--no-browser", "--Voila.ip=127.0.0.1", f"--port={port}", "--template=twolink",
+               notebook]
     return Server(command, port, folder, folder / "voila.log")
 
 

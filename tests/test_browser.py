@@ -12,7 +12,7 @@ and 1280 x 720, measures with bounding boxes that the figure and every
 read-out lie inside the window and that no read-out's text is clipped; times
 the first paint (against a trivial widget notebook's, which is mostly the
 kernel's start); plays the arm; opens the heat map and times its update.
-Every request to a host other than 127.0.0.1 is blocked.
+Every request to a host other than 127.0.0.1 is blocked, and the Voila app must make none.
 """
 
 import secrets
@@ -196,6 +196,7 @@ def check_fits(page, width, height):
 
 
 def test_voila_app_fits_projectors_paints_fast_plays_and_maps(browser, blocked, folder, capsys):
+    blocked_before = len(blocked)
     trivial_server = start_voila(folder, "trivial.ipynb")
     try:
         trivial_server.wait_until_listening()
@@ -255,8 +256,10 @@ def test_voila_app_fits_projectors_paints_fast_plays_and_maps(browser, blocked, 
         page.wait_for_timeout(300)
         assert canvas_picture(page, HEAT_MAP_CANVAS) != heat_before
         report(capsys, f"Voila slider -> redraw {latency:.0f} ms; {frames} frames in 1.5 s of play; heat map "
-                       f"key press -> repainted map {heat_ms:.0f} ms; requests blocked (not loopback) so far: "
-                       f"{len(blocked)} {sorted({url.split('/')[2] for url in blocked})}")
+                       f"key press -> repainted map {heat_ms:.0f} ms; requests off the machine from the app: "
+                       f"{len(blocked) - blocked_before}")
         page.close()
+        # The course's template drops the Font Awesome CDN links of Voila's: an offline classroom loses nothing.
+        assert blocked[blocked_before:] == [], blocked[blocked_before:]
     finally:
         server.stop()

@@ -224,9 +224,18 @@ class TuningDashboard:
             widgets.HBox([sliders["gear_ratio"], sliders["encoder_counts"]]),
             widgets.HBox([sliders["noise_mrad"], sliders["derivative_filter_ms"]]), joint_note])
         # Collapsed at first: the map's 900 runs and its figure cost nothing until someone opens it.
-        self.panels = widgets.Accordion(children=[self.heat_box, self.joint_box], selected_index=None,
+        controller_note = widgets.HTML(
+            "Gravity feed-forward adds g(q<sub>d</sub>) to the PID; computed torque makes the gains act on the "
+            "error dynamics and needs the smooth reference, and gains chosen for it (lesson 09: the paper's make "
+            "joint 2's error dynamics unstable).")
+        controller_note.add_class("twolink-legend")
+        self.controller_box = widgets.VBox([widgets.HBox([sliders["controller"], sliders["profile"]]),
+                                            controller_note])
+        self.panels = widgets.Accordion(children=[self.heat_box, self.joint_box, self.controller_box],
+                                        selected_index=None,
                                         titles=("Live heat map: circle RMS over two gains",
-                                                "Real joint: motor, gearbox, encoder"))
+                                                "Real joint: motor, gearbox, encoder",
+                                                "Controller and reference: beyond PID"))
         self.panels.add_class("twolink-panels")
 
         self._ROUNDED = {name: _decimals(sliders[name].step) for name in (*GAIN_NAMES, "torque_limit", "arm_time")}
@@ -251,8 +260,9 @@ class TuningDashboard:
             row([
                 gains(1),
                 gains(2),
-                # The loop's options, the controller and the reference's schedule (lesson 09) first.
-                column([sliders["controller"], sliders["profile"], sliders["dt"], row([self.limit_switch, sliders["torque_limit"]]),
+                # The loop's options (the controller and the reference's schedule are in a panel below,
+                # so that the figure still fits a 768-pixel-high projector).
+                column([sliders["dt"], row([self.limit_switch, sliders["torque_limit"]]),
                         sliders["anti_windup"], sliders["derivative"]]),
             ], layout=wrap),
             row([self.preset, self.reset_button, sliders["arm_time"], self.play], layout=wrap),
