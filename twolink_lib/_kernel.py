@@ -213,6 +213,21 @@ def _joint_args(args: KernelArgs) -> tuple:
             args.controller, args.feedforward, args.model)
 
 
+def _compiled(**options):
+    """``njit(cache=True, **options)``, or without the cache where numba has no folder it may write.
+
+    numba caches next to the sources, or in ``~/.cache/numba`` when they are read-only; with neither
+    writable (a read-only install and no home folder) it refuses to decorate at all. Then the
+    kernels are compiled once per session instead, and nothing is written anywhere.
+    """
+    def decorate(function):
+        try:
+            return njit(cache=True, **options)(function)
+        except RuntimeError:   # "cannot cache function ...: no locator available"
+            return njit(**options)(function)
+    return decorate
+
+
 @register_jitable
 def computed_torque(q1, q2, w1, w2, a1, a2, cm):
     """``M(q) a + C(q, dq) dq + g(q) + B dq`` (with the rotors' ``diag(Jr)`` in ``M``) for the coefficients ``cm``.
@@ -359,7 +374,7 @@ def _adaptive_interval(q1, q2, w1, w2, u1, u2, c, dt, h, tolerance):
     return q1, q2, w1, w2, h, TOO_MANY_STEPS
 
 
-@njit(cache=True)
+@_compiled()
 def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                  anti_windup, on_measurement, filter_coefficient, tracking_gain,
                  p_weight, d_weight, motor, has_motor, noise, resolution, preload,
@@ -446,7 +461,7 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
     return states, tau, -1, 0
 
 
-@njit(parallel=True, cache=True)
+@_compiled(parallel=True)
 def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                        anti_windup, on_measurement, filter_coefficient, tracking_gain,
                        p_weight, d_weight, motor, has_motor, noise, resolution, preload,
