@@ -111,14 +111,14 @@ def check_linearization(func) -> CheckResult:
                                                                    _correct_pair(arm, q)[0][2:, :2]]]),
                          _correct_pair(arm, q)[1])),
     ]
-    return check_answers("linearization", func, cases, _correct_pair, [Mistake(*m) for m in mistakes],
-                         same=_same_pair, explain=_first_shape_problem(_pair_shape),
-                verified="Checked (A, B) on 5 poses of two arms (the paper's and one that differs in every "
-                         "parameter, g = 3.7): A = [[0, I], [-M0^-1 G0, -M0^-1 B]] with the gravity gradient "
-                         "G0 = dg/dq, and B = [[0], [M0^-1]], to 1e-6 (relative).",
-                unknown="compare each block alone: M0 = tl.mass_matrix(q, arm), B = tl.damping_matrix(arm), and "
-                        "G0 by finite differences of tl.gravity_vector (it is symmetric).",
-)
+    return check_answers(
+        "linearization", func, cases, _correct_pair, [Mistake(*m) for m in mistakes],
+        same=_same_pair, explain=_first_shape_problem(_pair_shape),
+        verified="Checked (A, B) on 5 poses of two arms (the paper's and one that differs in every parameter, "
+                 "g = 3.7): A = [[0, I], [-M0^-1 G0, -M0^-1 B]] with the gravity gradient G0 = dg/dq, and "
+                 "B = [[0], [M0^-1]], to 1e-6 (relative).",
+        unknown="compare each block alone: M0 = tl.mass_matrix(q, arm), B = tl.damping_matrix(arm), and G0 by "
+                "finite differences of tl.gravity_vector (it is symmetric).")
 
 
 # --- task 2: the sampled loop's stability ---------------------------------------------------------
@@ -200,12 +200,12 @@ def check_loop_stability(func) -> CheckResult:
         ("the D term lacks its / dt: D_k = (e_k - e_{k-1}) / dt, so the previous-error state enters the torque "
          "with -Kd / dt and the error directly with Kp + Ki dt + Kd / dt.", _d_without_dt),
     ]
-    return check_answers("loop_stability", func, cases, loop_spectral_radius, [Mistake(*m) for m in mistakes],
-                         same=_same_radius, explain=_first_shape_problem(_radius_shape),
-                verified="Checked the spectral radius of the sampled loop on 8 poses and gain sets (the paper's, "
-                         "doubled Kp and Ki, P only, unused terms): the largest |pole| of the PID on the arm "
-                         "linearised at q under a zero-order hold, to 1e-6 (relative).",
-                unknown="build the loop step by step and print each part: the plant's A and B, the sampled plant, "
-                        "each joint's PID (its D entry is Kp + Ki dt + Kd / dt), then ct.feedback(plant * "
-                        "ct.append(K1, K2), np.eye(2)); a state left for a zero Ki keeps a pole at exactly 1.",
-)
+    return check_answers(
+        "loop_stability", func, cases, loop_spectral_radius, [Mistake(*m) for m in mistakes],
+        same=_same_radius, explain=_first_shape_problem(_radius_shape),
+        verified="Checked the spectral radius of the sampled loop on 8 poses and gain sets (the paper's, doubled "
+                 "Kp and Ki, P only, unused terms): the largest |pole| of the PID on the arm linearised at q under "
+                 "a zero-order hold, to 1e-6 (relative).",
+        unknown="build the loop step by step and print each part: the plant's A and B, the sampled plant, each "
+                "joint's PID (its D entry is Kp + Ki dt + Kd / dt), then ct.feedback(plant * ct.append(K1, K2), "
+                "np.eye(2)); a state left for a zero Ki keeps a pole at exactly 1.")
