@@ -88,6 +88,12 @@ KNOWN_EXCEPTIONS: tuple[Known, ...] = (
     *(Known(pin, "*", "macos-x86_64", _NO_INTEL_MAC) for pin in (
         "numba==0.68.1", "llvmlite==0.50.0", "argon2-cffi-bindings==26.2.0", "turbohtml==1.16.5",
         "mujoco-core==4.0.1", "mujoco-studio==4.0.1")),
+    # Test-only (lesson 10's Bullet cross-check): Bullet's PyPI release has wheels for Linux x86_64 up to
+    # CPython 3.11; elsewhere pip builds it from its source (a C++ compiler), or test_urdf's Bullet checks skip.
+    *(Known("pybullet==3.2.7", python, platform, "wheels for Linux x86_64 up to CPython 3.11 only; elsewhere "
+            "pip builds it from source (a C++ compiler needed) and lesson 10 says how")
+      for python, platform in (("3.11", "macos-arm64"), ("3.11", "macos-x86_64"), ("3.11", "windows-amd64"),
+                               ("3.12", "*"), ("3.13", "*"))),
 )
 
 
