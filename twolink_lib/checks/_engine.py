@@ -267,10 +267,29 @@ def exception_cause(error: BaseException, names=(), args=()) -> str:
     return "run your function alone on the input above and read the line the error points to."
 
 
+#: What a check says of an answer that is None.
+MISSING_RETURN = "your function returned None: it is missing its `return` statement."
+
+
+def first_form_problem(describe):
+    """An ``explain`` for :func:`check_answers`: the first answer whose form is wrong, in ``describe``'s words.
+
+    ``describe(answer) -> str`` says what is wrong with an answer's form ("" when nothing is); an
+    answer that is None is missing its return. Text answers are left to :func:`shape_cause`, which
+    says that an answer should be numbers.
+    """
+    def explain(cases, answers) -> str:
+        if any(isinstance(answer, str) for answer in answers):
+            return ""
+        return next((text for text in (MISSING_RETURN if answer is None else describe(answer) for answer in answers)
+                     if text), "")
+    return explain
+
+
 def shape_cause(expected, received) -> str:
     """Say what is structurally wrong with an answer, or "" when its structure is right."""
     if received is None:
-        return "your function returned None: it is missing its `return` statement."
+        return MISSING_RETURN
     a, b = as_numbers(expected), as_numbers(received)
     if b is None:
         return f"the answer should be numbers, but it is a {type(received).__name__}."

@@ -17,19 +17,12 @@ import numpy as np
 
 from ..arm import PAPER_ARM
 from ..linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
-from ._engine import Case, CheckResult, Mistake, check_answers, guarded
+from ._engine import Case, CheckResult, Mistake, check_answers, first_form_problem, guarded
 from ._inputs import ARMS, TEST_ARM
 
 __all__ = ["check_linearization", "check_loop_stability"]
 
 _POSES = ((0.7, -1.1), (math.pi / 2, 0.0), (0.3, 1.9), (-2.5, 1.2), (1.2, 0.4))
-
-
-def _first_shape_problem(describe):
-    """An ``explain`` for the engine: the first answer whose form is wrong, in ``describe``'s words."""
-    # Text is left to the engine, which says that an answer should be numbers.
-    return lambda cases, answers: next((text for text in map(describe, answers)
-                                        if text and not any(isinstance(a, str) for a in answers)), "")
 
 
 # --- task 1: the linearisation ---------------------------------------------------------------
@@ -62,8 +55,6 @@ def _correct_pair(arm, q):
 
 
 def _pair_shape(answer) -> str:
-    if answer is None:
-        return "your function returned None: it is missing its `return` statement."
     if _as_pair(answer) is None:
         return ("return two arrays, (A, B), of shapes (4, 4) and (4, 2): dx/dt = A x + B dtau with "
                 "x = [dq1, dq2, dq1_dot, dq2_dot].")
@@ -113,7 +104,7 @@ def check_linearization(func) -> CheckResult:
     ]
     return check_answers(
         "linearization", func, cases, _correct_pair, [Mistake(*m) for m in mistakes],
-        same=_same_pair, explain=_first_shape_problem(_pair_shape),
+        same=_same_pair, explain=first_form_problem(_pair_shape),
         verified="Checked (A, B) on 5 poses of two arms (the paper's and one that differs in every parameter, "
                  "g = 3.7): A = [[0, I], [-M0^-1 G0, -M0^-1 B]] with the gravity gradient G0 = dg/dq, and "
                  "B = [[0], [M0^-1]], to 1e-6 (relative).",
@@ -150,8 +141,6 @@ def _same_radius(expected, received) -> bool:
 
 
 def _radius_shape(answer) -> str:
-    if answer is None:
-        return "your function returned None: it is missing its `return` statement."
     if isinstance(answer, (bool, np.bool_)):
         return "return the spectral radius (a number, the largest |pole|), not whether the loop is stable."
     try:
@@ -202,7 +191,7 @@ def check_loop_stability(func) -> CheckResult:
     ]
     return check_answers(
         "loop_stability", func, cases, loop_spectral_radius, [Mistake(*m) for m in mistakes],
-        same=_same_radius, explain=_first_shape_problem(_radius_shape),
+        same=_same_radius, explain=first_form_problem(_radius_shape),
         verified="Checked the spectral radius of the sampled loop on 8 poses and gain sets (the paper's, doubled "
                  "Kp and Ki, P only, unused terms): the largest |pole| of the PID on the arm linearised at q under "
                  "a zero-order hold, to 1e-6 (relative).",

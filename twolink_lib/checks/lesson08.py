@@ -16,14 +16,9 @@ import math
 import numpy as np
 
 from ..joint import PAPER_MOTOR, Actuator, DCMotor
-from ._engine import Case, CheckResult, Mistake, check_answers, guarded
-from .lesson07 import _first_shape_problem
+from ._engine import Case, CheckResult, Mistake, check_answers, first_form_problem, guarded
 
 __all__ = ["check_torque_limits", "check_quantise"]
-
-
-def _no_return(answer) -> str:
-    return "your function returned None: it is missing its `return` statement." if answer is None else ""
 
 
 # --- task 1: the geared motor's torque limits --------------------------------------------------
@@ -57,8 +52,6 @@ def _same_limits(expected, received) -> bool:
 
 
 def _limits_shape(answer) -> str:
-    if answer is None:
-        return _no_return(answer)
     if _as_limits(answer) is None:
         return ("return two numbers, (tau_min, tau_max) in N m at the joint: the most negative and the "
                 "most positive torque the voltage can drive at this joint speed.")
@@ -116,7 +109,7 @@ def check_torque_limits(func) -> CheckResult:
          lambda m, n, v, dq: _limits(m, n, v, dq)[::-1]),
     ]
     return check_answers("torque_limits", func, cases, _correct_limits, [Mistake(*m) for m in mistakes],
-                         same=_same_limits, explain=_first_shape_problem(_limits_shape),
+                         same=_same_limits, explain=first_form_problem(_limits_shape),
                          verified="Checked (tau_min, tau_max) on 10 motors, gear ratios (1 to 50) and joint "
                                   "speeds of both signs: N Kt (+-V_max - Kb N dq) / R, to 1e-6 (relative).",
                          unknown="compute one step at a time and print each: the motor speed w_m = N dq, the "
@@ -144,8 +137,6 @@ def _same_angles(expected, received) -> bool:
 
 
 def _quantise_shape(answer) -> str:
-    if answer is None:
-        return _no_return(answer)
     try:
         np.asarray(answer, dtype=float)
     except (TypeError, ValueError):
@@ -190,7 +181,7 @@ def check_quantise(func) -> CheckResult:
          lambda a, n: np.round(np.asarray(a, dtype=float) / (full / n))),
     ]
     return check_answers("quantise", func, cases, _correct_quantise, [Mistake(*m) for m in mistakes],
-                         same=_same_angles, explain=_first_shape_problem(_quantise_shape),
+                         same=_same_angles, explain=first_form_problem(_quantise_shape),
                          verified="Checked the measured angle on angles of both signs (numbers and arrays) at 8, "
                                   "360, 1024 and 4096 counts per revolution: the nearest whole count of "
                                   "2 pi / counts rad, to 1e-9.",

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ._engine import Case, CheckResult, Mistake, check_answers, guarded
+from ._engine import Case, CheckResult, Mistake, check_answers, first_form_problem, guarded
 
 __all__ = ["check_inertia_about_joint", "check_ros_pid_step"]
 
@@ -36,15 +36,9 @@ def _same_number(expected, received) -> bool:
     return value is not None and math.isclose(value, expected, rel_tol=1e-9, abs_tol=1e-15)
 
 
-def _shape_problem(read, wanted: str):
-    """An ``explain`` for the engine: the first answer that ``read`` cannot read, and what to return."""
-    def describe(answer) -> str:
-        if answer is None:
-            return "your function returned None: it is missing its `return` statement."
-        return wanted if read(answer) is None else ""
-    # Text is left to the engine, which says that an answer should be numbers.
-    return lambda cases, answers: next((text for text in map(describe, answers)
-                                        if text and not any(isinstance(a, str) for a in answers)), "")
+def _unreadable(read, wanted: str):
+    """A ``describe`` for :func:`first_form_problem`: ``wanted`` when ``read`` cannot read the answer."""
+    return lambda answer: wanted if read(answer) is None else ""
 
 
 # --- task 1: the inertia about the joint ------------------------------------------------------
@@ -94,7 +88,8 @@ def check_inertia_about_joint(func) -> CheckResult:
          lambda m, r, i: m * r * r),
     ]
     return check_answers("inertia_about_joint", func, cases, _about_joint, [Mistake(*m) for m in mistakes],
-                         same=_same_number, explain=_shape_problem(_number, "return one number, the inertia about the joint axis in kg m^2."),
+                         same=_same_number, explain=first_form_problem(_unreadable(
+                             _number, "return one number, the inertia about the joint axis in kg m^2.")),
                          verified="Checked I_joint = I_cm + m r^2 on 7 links (Table 1's, the paper's Gazebo URDF's, "
                                   "uneven ones, one balanced on its joint), to 1e-9 (relative).",
                          unknown="compute it by hand for Table 1's link: 0.5 * 0.25**2 / 12 + 0.5 * 0.125**2 = "
@@ -187,7 +182,8 @@ def check_ros_pid_step(func) -> CheckResult:
          "command from the new I term.", _old_i_term),
     ]
     return check_answers("ros_pid_step", func, cases, _ros_step, [Mistake(*m) for m in mistakes],
-                         same=_same_pair, explain=_shape_problem(_pair, "return two numbers, (command, i_term): the torque and the new I term in N m."),
+                         same=_same_pair, explain=first_form_problem(_unreadable(
+                             _pair, "return two numbers, (command, i_term): the torque and the new I term in N m.")),
                          verified="Checked (command, i_term) on 8 inputs (the paper's Gazebo gains p = 100, i = 15, "
                                   "d = 20 and the course's, 3 at the I clamp), to 1e-9 (relative).",
                          unknown="work one input by hand: i_term = clip(i_term + i * error * dt, -i_clamp, i_clamp), "
