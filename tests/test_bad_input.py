@@ -696,9 +696,9 @@ def test_regular_runs_stay_reproducible_and_their_summary_is_unchanged():
 def test_batch_refuses_a_run_that_does_not_fit_its_memory_budget_before_allocating():
     from twolink_lib import simulate_batch
 
-    with pytest.raises(ValueError, match=r"one run of 1,000,001 samples needs about 192 MB .*more than "
-                                         r"memory_budget = 100 MB"):
-        simulate_batch(replace(paper_scenario(), dt=1e-5), [20, 20], [40, 40], [2, 0.1], memory_budget=10**8)
+    with pytest.raises(ValueError, match=r"one run of 1,000,001 samples needs about 64 MB .*more than "
+                                         r"memory_budget = 10 MB"):
+        simulate_batch(replace(paper_scenario(), dt=1e-5), [20, 20], [40, 40], [2, 0.1], memory_budget=10**7)
 
 
 def test_batch_in_small_chunks_gives_the_same_metrics():

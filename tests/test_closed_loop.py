@@ -182,14 +182,14 @@ def test_fixed_substeps_and_tolerance_are_the_two_ways_to_ask():
 
 
 def test_kernels_compile_without_a_cache_where_numba_can_write_nowhere(monkeypatch):
-    from twolink_lib import _kernel
+    from twolink_lib import _jit
 
     def njit_without_a_folder(*args, cache=False, **options):
         if cache:   # what numba raises when neither the package folder nor ~/.cache can be written
             raise RuntimeError("cannot cache function 'f': no locator available for file 'f.py'")
         return real_njit(*args, **options)
 
-    real_njit = _kernel.njit
-    monkeypatch.setattr(_kernel, "njit", njit_without_a_folder)
-    double = _kernel._compiled()(lambda x: 2.0 * x)
+    real_njit = _jit.njit
+    monkeypatch.setattr(_jit, "njit", njit_without_a_folder)
+    double = _jit.compiled()(lambda x: 2.0 * x)
     assert double(1.5) == 3.0 and type(double._cache).__name__ == "NullCache"   # compiled, and caching nothing

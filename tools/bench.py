@@ -13,8 +13,10 @@ laptop and a fast server:
     The default engine's error-controlled steps against the fixed 8 RK4
     substeps it replaced (issue 16): goal at least 2x faster, the kernel alone
     and the whole simulate() call, at equal or better accuracy;
-(b) 1,000 gain sets through ``simulate_batch``: goal at most 0.35 s (on two
-    cores, with one other busy process), and the old 8 substeps for scale;
+(b) 1,000 gain sets through ``simulate_batch``: goal at most 0.35 s on two
+    cores with one other busy process, which the benchmark starts itself (a
+    Python loop) for the measurement the goal is judged on; the same without
+    it, and the old 8 substeps, for scale;
 (c) one dashboard update (simulate and redraw, kernel side, Agg canvas):
     goal at most 30 ms.
 
@@ -322,12 +324,20 @@ def bench_batch() -> None:
     gains = {"kp": np.repeat(kp.reshape(-1, 1), 2, axis=1), "ki": np.repeat(ki.reshape(-1, 1), 2, axis=1),
              "kd": np.column_stack([kd1.ravel(), np.full(kd1.size, 0.1)])}
     simulate_batch(scenario, **{name: value[:2] for name, value in gains.items()})   # load the compile cache
-    batch_time, fixed_time = median_times([lambda: simulate_batch(scenario, **gains),
-                                           lambda: simulate_batch(scenario, **gains, substeps=8)], repeats=5)
+    quiet_time, fixed_time = median_times([lambda: simulate_batch(scenario, **gains),
+                                           lambda: simulate_batch(scenario, **gains, substeps=8)], repeats=7)
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])   # the other busy process
+    try:
+        time.sleep(0.5)
+        busy_time, = median_times([lambda: simulate_batch(scenario, **gains)], repeats=9)
+    finally:
+        busy.kill()
+        busy.wait()
     print(f"(b) 1,000 gain sets through simulate_batch (paper scenario, {os.cpu_count()} cores)")
-    print(f"    {batch_time:.3f} s, {batch_time:.3f} ms per set  (goal <= {GOAL_BATCH:.2f} s)  "
-          f"{verdict('batch', batch_time <= GOAL_BATCH)}")
-    print(f"    fixed 8 RK4 substeps (before issue 16) {fixed_time:.3f} s: {fixed_time / batch_time:.2f}x slower")
+    print(f"    with one other busy process {busy_time:.3f} s, {busy_time:.3f} ms per set  "
+          f"(goal <= {GOAL_BATCH:.2f} s)  {verdict('batch', busy_time <= GOAL_BATCH)}")
+    print(f"    without it {quiet_time:.3f} s; fixed 8 RK4 substeps (before issue 16) {fixed_time:.3f} s, "
+          f"{fixed_time / quiet_time:.2f}x slower")
 
 
 def bench_dashboard_update() -> None:

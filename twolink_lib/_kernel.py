@@ -34,17 +34,27 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import config, literally, prange
 from numba.extending import register_jitable
 
+from ._jit import compiled as _compiled
+from ._trig import sin_cos
 from .arm import C_B1, C_B2
-from .dynamics import MAX_ANGLE, MAX_SPEED, coriolis_terms, gravity_terms, gravity_vector, mass_terms
-from .joint import C_JR1, C_JR2, joint_coefficients, joint_torque_limits, loaded_acceleration, quantise
+from .dynamics import (
+    MAX_ANGLE,
+    MAX_SPEED,
+    acceleration_terms_trig,
+    coriolis_terms,
+    gravity_terms,
+    gravity_vector,
+    mass_terms,
+)
+from .joint import C_JR1, C_JR2, joint_coefficients, joint_torque_limits, quantise
 from .pid import pid_update
 from .scenario import CONTROLLERS
 from .trajectory import joint_reference_rates
 
-__all__ = ["KernelArgs", "pack", "run", "run_batch", "ADAPTIVE", "DEFAULT_TOLERANCE", "STEP_BUDGET",
+__all__ = ["KernelArgs", "pack", "run", "run_batch", "ADAPTIVE", "LANES", "DEFAULT_TOLERANCE", "STEP_BUDGET",
            "DIVERGED", "TOO_MANY_STEPS", "PID_ONLY", "PID_GRAVITY", "COMPUTED_TORQUE", "feedforward"]
 
 #: The controller modes' codes in the kernel: their index in ``scenario.CONTROLLERS``.
@@ -52,6 +62,14 @@ PID_ONLY, PID_GRAVITY, COMPUTED_TORQUE = range(len(CONTROLLERS))
 
 #: ``substeps`` value that asks the loop for error-controlled steps instead of fixed RK4 steps.
 ADAPTIVE = 0
+
+#: Gain sets the loop integrates together, as the lanes of vector instructions (eight: two AVX
+#: registers of doubles; measured against 4 and 16 in tools/bench.py's notes). One lane when
+#: numba's JIT is disabled, where lanes would only multiply the plain-Python work.
+LANES = 1 if config.DISABLE_JIT else 8
+
+#: Groups a batch's sets are dealt into, at most: each group runs on one core, its sets LANES at a time.
+GROUPS = 8
 
 #: The adaptive steps' local error bound per step, relative to ``1 + |x_i|`` for every state
 #: component (angles and rates). Chosen by measurement: it keeps the joint angles within
@@ -190,9 +208,9 @@ def run(args: KernelArgs, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_T
     ``failed_at`` is the first sample whose state is not sane, or -1;
     ``reason`` is 0, :data:`DIVERGED` or :data:`TOO_MANY_STEPS`.
     """
-    return _closed_loop(args.q_des, args.x0, args.coefficients, args.kp, args.ki, args.kd, args.dt,
-                        args.torque_limit, substeps, tolerance, args.anti_windup, args.on_measurement,
-                        args.filter_coefficient, args.tracking_gain, *_joint_args(args))
+    gains = [np.ascontiguousarray(np.reshape(g, (1, 2)), dtype=float) for g in (args.kp, args.ki, args.kd)]
+    states, tau, failed_at, reason = run_batch(args, *gains, substeps, tolerance)
+    return states[0], tau[0], int(failed_at[0]), int(reason[0])
 
 
 def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_TOLERANCE):
@@ -200,32 +218,33 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
 
     Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,), reason (m,))``.
     The gain arrays must be C-ordered float arrays, so numba compiles one
-    signature. Every run is :func:`run`'s, bit for bit.
+    signature. Every run is :func:`run`'s, bit for bit: the sets go through
+    the loop :data:`LANES` at a time, and each set's arithmetic is the same
+    whichever sets share the lanes with it.
     """
-    return _closed_loop_batch(args.q_des, args.x0, args.coefficients, kp, ki, kd, args.dt, args.torque_limit,
-                              substeps, tolerance, args.anti_windup, args.on_measurement,
-                              args.filter_coefficient, args.tracking_gain, *_joint_args(args))
+    count, n = kp.shape[0], args.q_des.shape[0]
+    states, tau = np.empty((count, n, 4)), np.zeros((count, n, 2))
+    failed_at, reason = np.empty(count, dtype=np.int64), np.empty(count, dtype=np.int64)
+    arguments = (args.q_des, args.x0, _arm_tuple(args.coefficients), kp, ki, kd, args.dt, args.torque_limit,
+                 substeps, tolerance, args.anti_windup, args.on_measurement, args.filter_coefficient,
+                 args.tracking_gain, args.p_weight, args.d_weight, args.motor, args.has_motor, args.noise,
+                 args.resolution, args.preload, args.controller, args.feedforward, _arm_tuple(args.model),
+                 states, tau, failed_at, reason)
+    if count == 1:   # one lane: a vector of eight would cost twice a single lane's work
+        _closed_loop_single(*arguments)
+    else:
+        _closed_loop_batch(*arguments)
+    return states, tau, failed_at, reason
 
 
-def _joint_args(args: KernelArgs) -> tuple:
-    """The real joint's part of the kernel's arguments, in the kernel's order."""
-    return (args.p_weight, args.d_weight, args.motor, args.has_motor, args.noise, args.resolution, args.preload,
-            args.controller, args.feedforward, args.model)
+def _arm_tuple(coefficients) -> tuple:
+    """``joint_coefficients``' array as a tuple of floats.
 
-
-def _compiled(**options):
-    """``njit(cache=True, **options)``, or without the cache where numba has no folder it may write.
-
-    numba caches next to the sources, or in ``~/.cache/numba`` when they are read-only; with neither
-    writable (a read-only install and no home folder) it refuses to decorate at all. Then the
-    kernels are compiled once per session instead, and nothing is written anywhere.
+    The compiled loop reads the arm from a tuple: its entries are then values
+    that cannot change while the lanes' arrays are written, so the loops over
+    the lanes compile to vector instructions without run-time overlap checks.
     """
-    def decorate(function):
-        try:
-            return njit(cache=True, **options)(function)
-        except RuntimeError:   # "cannot cache function ...: no locator available"
-            return njit(**options)(function)
-    return decorate
+    return tuple(float(value) for value in coefficients)
 
 
 @register_jitable
@@ -244,142 +263,213 @@ def computed_torque(q1, q2, w1, w2, a1, a2, cm):
     return tau1, tau2
 
 
-@register_jitable
-def _rk4_interval(q1, q2, w1, w2, u1, u2, c, dt, substeps):
-    """``substeps`` classical RK4 steps over one interval of length ``dt`` under the torque (u1, u2)."""
-    h = dt / substeps
-    for _ in range(substeps):
-        # RK4 on (angle, rate): stage s has rate rate_s (the angle's slope) and
-        # acceleration acc_s (the rate's slope); the suffix _1 or _2 is the joint.
-        acc1_1, acc1_2 = loaded_acceleration(q1, q2, w1, w2, u1, u2, c)
-        rate2_1, rate2_2 = w1 + 0.5 * h * acc1_1, w2 + 0.5 * h * acc1_2
-        acc2_1, acc2_2 = loaded_acceleration(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2,
-                                            rate2_1, rate2_2, u1, u2, c)
-        rate3_1, rate3_2 = w1 + 0.5 * h * acc2_1, w2 + 0.5 * h * acc2_2
-        acc3_1, acc3_2 = loaded_acceleration(q1 + 0.5 * h * rate2_1, q2 + 0.5 * h * rate2_2,
-                                            rate3_1, rate3_2, u1, u2, c)
-        rate4_1, rate4_2 = w1 + h * acc3_1, w2 + h * acc3_2
-        acc4_1, acc4_2 = loaded_acceleration(q1 + h * rate3_1, q2 + h * rate3_2,
-                                            rate4_1, rate4_2, u1, u2, c)
-        q1 += h / 6.0 * (w1 + 2.0 * rate2_1 + 2.0 * rate3_1 + rate4_1)
-        q2 += h / 6.0 * (w2 + 2.0 * rate2_2 + 2.0 * rate3_2 + rate4_2)
-        w1 += h / 6.0 * (acc1_1 + 2.0 * acc2_1 + 2.0 * acc3_1 + acc4_1)
-        w2 += h / 6.0 * (acc1_2 + 2.0 * acc2_2 + 2.0 * acc3_2 + acc4_2)
-    return q1, q2, w1, w2
+@register_jitable(forceinline=True)
+def _acceleration(q1, q2, w1, w2, u1, u2, c):
+    """:func:`~twolink_lib.joint.loaded_acceleration` with :func:`~twolink_lib._trig.sin_cos` for the angles."""
+    sin2, cos2 = sin_cos(q2)
+    _, cos1 = sin_cos(q1)
+    _, cos12 = sin_cos(q1 + q2)
+    return acceleration_terms_trig(cos1, cos2, sin2, cos12, w1, w2, u1, u2, c, c[C_JR1], c[C_JR2])
 
 
-@register_jitable
-def _dormand_prince_step(q1, q2, w1, w2, acc1_1, acc1_2, u1, u2, c, h, tolerance):
-    """One Dormand-Prince 5(4) step of length ``h`` from (q, w) whose acceleration is acc1.
+@register_jitable(forceinline=True)
+def _rk4_step(q1, q2, w1, w2, u1, u2, c, h):
+    """One classical RK4 step of length ``h`` under the torque (u1, u2)."""
+    # Stage s has rate rate_s (the angle's slope) and acceleration acc_s (the
+    # rate's slope); the suffix _1 or _2 is the joint.
+    acc1_1, acc1_2 = _acceleration(q1, q2, w1, w2, u1, u2, c)
+    rate2_1, rate2_2 = w1 + 0.5 * h * acc1_1, w2 + 0.5 * h * acc1_2
+    acc2_1, acc2_2 = _acceleration(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2, rate2_1, rate2_2, u1, u2, c)
+    rate3_1, rate3_2 = w1 + 0.5 * h * acc2_1, w2 + 0.5 * h * acc2_2
+    acc3_1, acc3_2 = _acceleration(q1 + 0.5 * h * rate2_1, q2 + 0.5 * h * rate2_2, rate3_1, rate3_2, u1, u2, c)
+    rate4_1, rate4_2 = w1 + h * acc3_1, w2 + h * acc3_2
+    acc4_1, acc4_2 = _acceleration(q1 + h * rate3_1, q2 + h * rate3_2, rate4_1, rate4_2, u1, u2, c)
+    return (q1 + h / 6.0 * (w1 + 2.0 * rate2_1 + 2.0 * rate3_1 + rate4_1),
+            q2 + h / 6.0 * (w2 + 2.0 * rate2_2 + 2.0 * rate3_2 + rate4_2),
+            w1 + h / 6.0 * (acc1_1 + 2.0 * acc2_1 + 2.0 * acc3_1 + acc4_1),
+            w2 + h / 6.0 * (acc1_2 + 2.0 * acc2_2 + 2.0 * acc3_2 + acc4_2))
+
+
+@register_jitable(forceinline=True)
+def _larger(a, b):
+    """``max(a, b)`` as one comparison, which vectorises (NaN in ``b`` gives ``b``)."""
+    return a if a > b else b
+
+
+@register_jitable(forceinline=True)
+def _dormand_prince_step(q1, q2, w1, w2, u1, u2, c, h, tolerance):
+    """One Dormand-Prince 5(4) step of length ``h`` from (q, w) under the torque (u1, u2).
 
     Stage s is the state (Q_s, W_s) with acceleration acc_s; its slope is
-    (W_s, acc_s). Returns the fifth-order state, its acceleration (the next
-    step's first stage), the error norm (the largest component of the
-    embedded error over ``tolerance * (1 + |x_i|)``: accept the step when it
-    is <= 1) and whether Hairer's estimate of ``h |lambda|`` from the last two
-    stages is beyond the stability bound.
+    (W_s, acc_s). Returns the fifth-order state, the error norm (the largest
+    component of the embedded error over ``tolerance * (1 + |x_i|)``: accept
+    the step when it is <= 1) and 1.0 where Hairer's estimate of
+    ``h |lambda|`` from the last two stages is beyond the stability bound
+    (else 0.0). The first stage is evaluated here rather than carried from
+    the last step's seventh (FSAL): the same inputs, so the same bits, and
+    the lanes need not wait for each other's steps to line up.
     """
+    acc1_1, acc1_2 = _acceleration(q1, q2, w1, w2, u1, u2, c)
     # stage 2
     Q2_1 = q1 + h * (_A21 * w1)
     Q2_2 = q2 + h * (_A21 * w2)
     W2_1 = w1 + h * (_A21 * acc1_1)
     W2_2 = w2 + h * (_A21 * acc1_2)
-    acc2_1, acc2_2 = loaded_acceleration(Q2_1, Q2_2, W2_1, W2_2, u1, u2, c)
+    acc2_1, acc2_2 = _acceleration(Q2_1, Q2_2, W2_1, W2_2, u1, u2, c)
     # stage 3
     Q3_1 = q1 + h * (_A31 * w1 + _A32 * W2_1)
     Q3_2 = q2 + h * (_A31 * w2 + _A32 * W2_2)
     W3_1 = w1 + h * (_A31 * acc1_1 + _A32 * acc2_1)
     W3_2 = w2 + h * (_A31 * acc1_2 + _A32 * acc2_2)
-    acc3_1, acc3_2 = loaded_acceleration(Q3_1, Q3_2, W3_1, W3_2, u1, u2, c)
+    acc3_1, acc3_2 = _acceleration(Q3_1, Q3_2, W3_1, W3_2, u1, u2, c)
     # stage 4
     Q4_1 = q1 + h * (_A41 * w1 + _A42 * W2_1 + _A43 * W3_1)
     Q4_2 = q2 + h * (_A41 * w2 + _A42 * W2_2 + _A43 * W3_2)
     W4_1 = w1 + h * (_A41 * acc1_1 + _A42 * acc2_1 + _A43 * acc3_1)
     W4_2 = w2 + h * (_A41 * acc1_2 + _A42 * acc2_2 + _A43 * acc3_2)
-    acc4_1, acc4_2 = loaded_acceleration(Q4_1, Q4_2, W4_1, W4_2, u1, u2, c)
+    acc4_1, acc4_2 = _acceleration(Q4_1, Q4_2, W4_1, W4_2, u1, u2, c)
     # stage 5
     Q5_1 = q1 + h * (_A51 * w1 + _A52 * W2_1 + _A53 * W3_1 + _A54 * W4_1)
     Q5_2 = q2 + h * (_A51 * w2 + _A52 * W2_2 + _A53 * W3_2 + _A54 * W4_2)
     W5_1 = w1 + h * (_A51 * acc1_1 + _A52 * acc2_1 + _A53 * acc3_1 + _A54 * acc4_1)
     W5_2 = w2 + h * (_A51 * acc1_2 + _A52 * acc2_2 + _A53 * acc3_2 + _A54 * acc4_2)
-    acc5_1, acc5_2 = loaded_acceleration(Q5_1, Q5_2, W5_1, W5_2, u1, u2, c)
+    acc5_1, acc5_2 = _acceleration(Q5_1, Q5_2, W5_1, W5_2, u1, u2, c)
     # stage 6
     Q6_1 = q1 + h * (_A61 * w1 + _A62 * W2_1 + _A63 * W3_1 + _A64 * W4_1 + _A65 * W5_1)
     Q6_2 = q2 + h * (_A61 * w2 + _A62 * W2_2 + _A63 * W3_2 + _A64 * W4_2 + _A65 * W5_2)
     W6_1 = w1 + h * (_A61 * acc1_1 + _A62 * acc2_1 + _A63 * acc3_1 + _A64 * acc4_1 + _A65 * acc5_1)
     W6_2 = w2 + h * (_A61 * acc1_2 + _A62 * acc2_2 + _A63 * acc3_2 + _A64 * acc4_2 + _A65 * acc5_2)
-    acc6_1, acc6_2 = loaded_acceleration(Q6_1, Q6_2, W6_1, W6_2, u1, u2, c)
+    acc6_1, acc6_2 = _acceleration(Q6_1, Q6_2, W6_1, W6_2, u1, u2, c)
     # the fifth-order solution, and stage 7 at it
     nq1 = q1 + h * (_B1 * w1 + _B3 * W3_1 + _B4 * W4_1 + _B5 * W5_1 + _B6 * W6_1)
     nq2 = q2 + h * (_B1 * w2 + _B3 * W3_2 + _B4 * W4_2 + _B5 * W5_2 + _B6 * W6_2)
     nw1 = w1 + h * (_B1 * acc1_1 + _B3 * acc3_1 + _B4 * acc4_1 + _B5 * acc5_1 + _B6 * acc6_1)
     nw2 = w2 + h * (_B1 * acc1_2 + _B3 * acc3_2 + _B4 * acc4_2 + _B5 * acc5_2 + _B6 * acc6_2)
-    acc7_1, acc7_2 = loaded_acceleration(nq1, nq2, nw1, nw2, u1, u2, c)
+    acc7_1, acc7_2 = _acceleration(nq1, nq2, nw1, nw2, u1, u2, c)
     # the embedded error, component by component, against tolerance * (1 + |x_i|)
     e_q1 = h * (_E1 * w1 + _E3 * W3_1 + _E4 * W4_1 + _E5 * W5_1 + _E6 * W6_1 + _E7 * nw1)
     e_q2 = h * (_E1 * w2 + _E3 * W3_2 + _E4 * W4_2 + _E5 * W5_2 + _E6 * W6_2 + _E7 * nw2)
     e_w1 = h * (_E1 * acc1_1 + _E3 * acc3_1 + _E4 * acc4_1 + _E5 * acc5_1 + _E6 * acc6_1 + _E7 * acc7_1)
     e_w2 = h * (_E1 * acc1_2 + _E3 * acc3_2 + _E4 * acc4_2 + _E5 * acc5_2 + _E6 * acc6_2 + _E7 * acc7_2)
-    error = max(abs(e_q1) / (1.0 + max(abs(q1), abs(nq1))), abs(e_q2) / (1.0 + max(abs(q2), abs(nq2))),
-                abs(e_w1) / (1.0 + max(abs(w1), abs(nw1))), abs(e_w2) / (1.0 + max(abs(w2), abs(nw2)))) / tolerance
+    error = _larger(_larger(abs(e_q1) / (1.0 + _larger(abs(q1), abs(nq1))),
+                            abs(e_q2) / (1.0 + _larger(abs(q2), abs(nq2)))),
+                    _larger(abs(e_w1) / (1.0 + _larger(abs(w1), abs(nw1))),
+                            abs(e_w2) / (1.0 + _larger(abs(w2), abs(nw2))))) / tolerance
     # Hairer's stiffness test: h |lambda| ~ h |f(x7) - f(x6)| / |x7 - x6| beyond _STIFF_HL, squared
-    slope = (nw1 - W6_1) ** 2 + (nw2 - W6_2) ** 2 + (acc7_1 - acc6_1) ** 2 + (acc7_2 - acc6_2) ** 2
-    spread = (nq1 - Q6_1) ** 2 + (nq2 - Q6_2) ** 2 + (nw1 - W6_1) ** 2 + (nw2 - W6_2) ** 2
-    stiff = h * h * slope > _STIFF_HL * _STIFF_HL * spread
-    return nq1, nq2, nw1, nw2, acc7_1, acc7_2, error, stiff
+    d_q1, d_q2, d_w1, d_w2 = nq1 - Q6_1, nq2 - Q6_2, nw1 - W6_1, nw2 - W6_2
+    d_a1, d_a2 = acc7_1 - acc6_1, acc7_2 - acc6_2
+    slope = d_w1 * d_w1 + d_w2 * d_w2 + d_a1 * d_a1 + d_a2 * d_a2
+    spread = d_q1 * d_q1 + d_q2 * d_q2 + d_w1 * d_w1 + d_w2 * d_w2
+    stiff = 1.0 if h * h * slope > _STIFF_HL * _STIFF_HL * spread else 0.0
+    return nq1, nq2, nw1, nw2, error, stiff
 
 
-@register_jitable
-def _adaptive_interval(q1, q2, w1, w2, u1, u2, c, dt, h, tolerance):
-    """Error-controlled Dormand-Prince steps over one interval of length ``dt`` under (u1, u2).
+# The lanes' work array: row r of lane l is lanes[r * width + l]. One flat array whose rows sit at
+# offsets known when compiling (width is a literal), so the loops over the lanes need no overlap
+# checks and compile to vector instructions.
+_Q1, _Q2, _W1, _W2, _U1, _U2, _STEP = range(7)                          # a lane's state and input
+_NEW_Q1, _NEW_Q2, _NEW_W1, _NEW_W2, _ERROR, _STIFF = range(7, 13)        # one step's result
+_ROWS = 13
 
-    ``h`` is the step the previous interval proposed. Each interval is cut
-    into equal steps no longer than the proposal, so its last step ends
-    exactly at ``t_{k+1}``, where the torque changes. Returns the state at
-    the interval's end, the proposal for the next interval and 0, or
-    :data:`TOO_MANY_STEPS` when the interval took more than
-    :data:`STEP_BUDGET` steps per 10 ms or the arm proved stiff.
+
+@register_jitable(forceinline=True)
+def _rk4_steps(lanes, width, c, dt, substeps):
+    """``substeps`` RK4 steps over one interval ``dt`` for every lane, in place."""
+    h = dt / substeps
+    for _ in range(substeps):
+        for lane in range(width):
+            (lanes[_Q1 * width + lane], lanes[_Q2 * width + lane],
+             lanes[_W1 * width + lane], lanes[_W2 * width + lane]) = _rk4_step(
+                lanes[_Q1 * width + lane], lanes[_Q2 * width + lane], lanes[_W1 * width + lane],
+                lanes[_W2 * width + lane], lanes[_U1 * width + lane], lanes[_U2 * width + lane], c, h)
+
+
+@register_jitable(forceinline=True)
+def _dormand_prince_steps(lanes, width, c, tolerance):
+    """One Dormand-Prince step of length row _STEP for every lane, into the result rows."""
+    for lane in range(width):
+        (lanes[_NEW_Q1 * width + lane], lanes[_NEW_Q2 * width + lane], lanes[_NEW_W1 * width + lane],
+         lanes[_NEW_W2 * width + lane], lanes[_ERROR * width + lane], lanes[_STIFF * width + lane]) = \
+            _dormand_prince_step(lanes[_Q1 * width + lane], lanes[_Q2 * width + lane],
+                                 lanes[_W1 * width + lane], lanes[_W2 * width + lane],
+                                 lanes[_U1 * width + lane], lanes[_U2 * width + lane], c,
+                                 lanes[_STEP * width + lane], tolerance)
+
+
+@register_jitable(forceinline=True)
+def _adaptive_round(lanes, width, c, dt, tolerance, busy, h, elapsed, pieces, attempts, stiff, calm,
+                    arrived, outcome):
+    """One error-controlled step (accepted or not) for every ``busy`` lane; ``arrived`` marks those at ``t_{k+1}``.
+
+    Each lane cuts what is left of its interval into equal steps no longer
+    than its proposal ``h[lane]`` (carried from interval to interval), so its
+    last step ends exactly at ``t_{k+1}``, where the torque changes. A lane
+    that is not busy takes a step of length 0 whose result is ignored.
+    ``outcome[lane]`` becomes :data:`TOO_MANY_STEPS` (and ``arrived`` True)
+    when the interval took more than :data:`STEP_BUDGET` steps per 10 ms or
+    the arm proved stiff. The scalar algorithm before issue 16's lanes, step
+    for step.
     """
-    acc1, acc2 = loaded_acceleration(q1, q2, w1, w2, u1, u2, c)
-    t = 0.0
-    stiff, calm = 0, 0
-    for _ in range(STEP_BUDGET * max(math.ceil(dt / 0.01 - 1e-9), 1)):
-        remaining = dt - t
-        pieces = max(math.ceil(remaining / h - 1e-9), 1)
-        step = remaining / pieces
-        nq1, nq2, nw1, nw2, nacc1, nacc2, error, held = _dormand_prince_step(
-            q1, q2, w1, w2, acc1, acc2, u1, u2, c, step, tolerance)
+    for lane in range(width):
+        if busy[lane]:
+            remaining = dt - elapsed[lane]
+            pieces[lane] = max(math.ceil(remaining / h[lane] - 1e-9), 1)
+            lanes[_STEP * width + lane] = remaining / pieces[lane]
+        else:
+            lanes[_STEP * width + lane] = 0.0
+    _dormand_prince_steps(lanes, width, c, tolerance)
+    budget = STEP_BUDGET * max(math.ceil(dt / 0.01 - 1e-9), 1)
+    for lane in range(width):
+        arrived[lane] = False
+        if not busy[lane]:
+            continue
+        attempts[lane] += 1
+        step, error = lanes[_STEP * width + lane], lanes[_ERROR * width + lane]
         if not error <= 1.0:   # too large, or NaN from a step that blew up: shorter
             factor = _SHRINK if not error < math.inf else max(_SHRINK, _SAFETY * error ** -0.2)
-            h = step * factor
-            continue
-        q1, q2, w1, w2, acc1, acc2 = nq1, nq2, nw1, nw2, nacc1, nacc2
-        # h = min(step * min(_GROW, _SAFETY * error**-0.2), dt), without the power when dt wins
-        reach = _SAFETY * step / dt
-        if error <= reach * reach * reach * reach * reach:
-            h = min(step * _GROW, dt)
+            h[lane] = step * factor
         else:
-            h = min(step * min(_GROW, _SAFETY * error ** -0.2), dt)
-        if held:
-            stiff, calm = stiff + 1, 0
-            if stiff == _STIFF_STEPS:
-                return q1, q2, w1, w2, h, TOO_MANY_STEPS
-        else:
-            calm += 1
-            if calm == _CALM_STEPS:
-                stiff = 0
-        if pieces == 1:
-            return q1, q2, w1, w2, h, 0
-        t += step
-    return q1, q2, w1, w2, h, TOO_MANY_STEPS
+            for row in range(4):   # accept
+                lanes[row * width + lane] = lanes[(_NEW_Q1 + row) * width + lane]
+            # h = min(step * min(_GROW, _SAFETY * error**-0.2), dt), without the power when dt wins
+            reach = _SAFETY * step / dt
+            if error <= reach * reach * reach * reach * reach:
+                h[lane] = min(step * _GROW, dt)
+            else:
+                h[lane] = min(step * min(_GROW, _SAFETY * error ** -0.2), dt)
+            if lanes[_STIFF * width + lane] != 0.0:
+                stiff[lane], calm[lane] = stiff[lane] + 1, 0
+                if stiff[lane] == _STIFF_STEPS:
+                    outcome[lane], arrived[lane] = TOO_MANY_STEPS, True
+                    continue
+            else:
+                calm[lane] += 1
+                if calm[lane] == _CALM_STEPS:
+                    stiff[lane] = 0
+            if pieces[lane] == 1:
+                arrived[lane] = True
+                continue
+            elapsed[lane] += step
+        if attempts[lane] == budget:
+            outcome[lane], arrived[lane] = TOO_MANY_STEPS, True
 
 
 @_compiled()
 def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                  anti_windup, on_measurement, filter_coefficient, tracking_gain,
                  p_weight, d_weight, motor, has_motor, noise, resolution, preload,
-                 controller, feedforward, model):
-    """The control loop, in plain float maths.
+                 controller, feedforward, model, states, tau, failed_at, reason, width):
+    """The control loop for the gain sets in the rows of kp, ki, kd, ``width`` at a time, in plain float maths.
+
+    Fills ``states (m, n, 4)``, ``tau (m, n, 2)`` (zeros on entry),
+    ``failed_at (m,)`` and ``reason (m,)``; ``c`` and ``model`` are tuples;
+    ``width`` is a literal (numba compiles one loop per width).
+
+    Each lane takes the next gain set as soon as its last one has ended, and
+    the lanes run their sets' time lines on their own: a round integrates
+    every lane by one step, and each lane whose step reached its next sample
+    runs its controller there. No lane waits for a slower one, and each set
+    goes through exactly the arithmetic it would go through alone.
 
     The controller reads the angles with ``noise[k]`` added (when there is
     any) and rounded to ``resolution`` (when > 0); each torque is clipped to
@@ -393,99 +483,151 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
 
     Between samples: ``substeps`` RK4 steps, or with ``substeps = 0``
     Dormand-Prince steps whose local error stays within ``tolerance``.
-    Returns ``(states (n, 4), tau (n, 2), failed_at, reason)`` where
-    ``failed_at`` is the first sample whose state is not sane or that the
-    adaptive steps could not reach, or -1, and ``reason`` says which.
+    ``failed_at[i]`` is the first sample whose state is not sane or that the
+    adaptive steps could not reach, or -1, and ``reason[i]`` says which.
     """
-    n = q_des.shape[0]
-    states = np.empty((n, 4))
-    tau = np.zeros((n, 2))
-    integral = np.zeros(2)
-    for j in range(2):
-        integral[j] = preload[j] / ki[j] if ki[j] > 0.0 else 0.0
-    previous_error = np.zeros(2)
-    previous_derivative = np.zeros(2)
-    previous_measured = np.zeros(2)
+    literally(width)
+    m, n = kp.shape[0], q_des.shape[0]
+    lanes = np.zeros(_ROWS * width)
+    run = np.full(width, -1)            # the gain set in each lane, -1 for none
+    sample = np.zeros(width, dtype=np.int64)   # the lane's set is at t_k, k = sample[lane]
+    ready = np.zeros(width, dtype=np.bool_)    # the lane's controller is to run at t_k
+    busy = np.zeros(width, dtype=np.bool_)     # the lane is integrating an interval
+    arrived = np.zeros(width, dtype=np.bool_)
+    outcome = np.zeros(width, dtype=np.int64)
+    h = np.zeros(width)                 # the adaptive steps' proposals, carried from interval to interval
+    elapsed = np.zeros(width)
+    pieces, attempts = np.ones(width, dtype=np.int64), np.zeros(width, dtype=np.int64)
+    stiff, calm = np.zeros(width, dtype=np.int64), np.zeros(width, dtype=np.int64)
+    integral, previous_error = np.zeros((width, 2)), np.zeros((width, 2))
+    previous_derivative, previous_measured = np.zeros((width, 2)), np.zeros((width, 2))
     lows, highs = np.zeros(2), np.zeros(2)   # this sample's torque limits per joint
-    q1, q2, w1, w2 = x0[0], x0[1], x0[2], x0[3]
-    h = dt   # the adaptive steps' proposal, carried from one interval to the next
-    for k in range(n):
-        states[k, 0], states[k, 1], states[k, 2], states[k, 3] = q1, q2, w1, w2
-        m1, m2 = q1, q2
-        if noise.shape[0] > 0:
-            m1, m2 = m1 + noise[k, 0], m2 + noise[k, 1]
-        if resolution > 0.0:
-            m1, m2 = quantise(m1, resolution), quantise(m2, resolution)
-        measured = (m1, m2)
-        speed = (w1, w2)
-        if k == 0:   # no history yet: the derivative on the measurement starts at zero
-            previous_measured[0], previous_measured[1] = m1, m2
-        for j in range(2):
-            low, high = -limit, limit
-            if has_motor:
-                low, high = joint_torque_limits(motor[j, 0], motor[j, 1], motor[j, 2], speed[j], limit)
-            lows[j], highs[j] = low, high
-            shift = 0.0   # subtracting 0.0 changes no bit: the paper's PID as before
-            if controller == PID_GRAVITY:
-                shift = feedforward[k, j]
-            elif controller == COMPUTED_TORQUE:
-                low, high = -math.inf, math.inf
-            error = q_des[k, j] - measured[j]
-            tau[k, j], integral[j], previous_derivative[j] = pid_update(
-                error, measured[j], integral[j], previous_error[j], previous_measured[j],
-                previous_derivative[j], kp[j], ki[j], kd[j], dt, low - shift, high - shift,
-                anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight)
-            if controller == PID_GRAVITY:
-                tau[k, j] = min(max(tau[k, j] + shift, lows[j]), highs[j])
-            previous_error[j] = error
-            previous_measured[j] = measured[j]
-        if controller == COMPUTED_TORQUE:
-            t1, t2 = computed_torque(m1, m2, w1, w2, feedforward[k, 0] + tau[k, 0], feedforward[k, 1] + tau[k, 1],
-                                     model)
-            tau[k, 0] = min(max(t1, lows[0]), highs[0])
-            tau[k, 1] = min(max(t2, lows[1]), highs[1])
-        if k == n - 1:
+    failed_at[:] = -1
+    reason[:] = 0
+    taken = 0
+    while True:
+        for lane in range(width):
+            while not busy[lane]:
+                if not ready[lane]:   # the lane's set has ended: take the next one, at t_0
+                    for row in range(_ROWS):   # the start state, where even an idle lane's arithmetic is harmless
+                        lanes[row * width + lane] = x0[row] if row < 4 else 0.0
+                    if taken == m:
+                        run[lane] = -1
+                        break
+                    i = taken
+                    taken += 1
+                    run[lane], sample[lane], ready[lane], h[lane] = i, 0, True, dt
+                    for j in range(2):
+                        integral[lane, j] = preload[j] / ki[i, j] if ki[i, j] > 0.0 else 0.0
+                        previous_error[lane, j], previous_derivative[lane, j] = 0.0, 0.0
+                i, k = run[lane], sample[lane]
+                q1, q2 = lanes[_Q1 * width + lane], lanes[_Q2 * width + lane]
+                w1, w2 = lanes[_W1 * width + lane], lanes[_W2 * width + lane]
+                states[i, k, 0], states[i, k, 1], states[i, k, 2], states[i, k, 3] = q1, q2, w1, w2
+                m1, m2 = q1, q2
+                if noise.shape[0] > 0:
+                    m1, m2 = m1 + noise[k, 0], m2 + noise[k, 1]
+                if resolution > 0.0:
+                    m1, m2 = quantise(m1, resolution), quantise(m2, resolution)
+                measured = (m1, m2)
+                speed = (w1, w2)
+                if k == 0:   # no history yet: the derivative on the measurement starts at zero
+                    previous_measured[lane, 0], previous_measured[lane, 1] = m1, m2
+                for j in range(2):
+                    low, high = -limit, limit
+                    if has_motor:
+                        low, high = joint_torque_limits(motor[j, 0], motor[j, 1], motor[j, 2], speed[j], limit)
+                    lows[j], highs[j] = low, high
+                    shift = 0.0   # subtracting 0.0 changes no bit: the paper's PID as before
+                    if controller == PID_GRAVITY:
+                        shift = feedforward[k, j]
+                    elif controller == COMPUTED_TORQUE:
+                        low, high = -math.inf, math.inf
+                    error = q_des[k, j] - measured[j]
+                    tau[i, k, j], integral[lane, j], previous_derivative[lane, j] = pid_update(
+                        error, measured[j], integral[lane, j], previous_error[lane, j], previous_measured[lane, j],
+                        previous_derivative[lane, j], kp[i, j], ki[i, j], kd[i, j], dt, low - shift, high - shift,
+                        anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight)
+                    if controller == PID_GRAVITY:
+                        tau[i, k, j] = min(max(tau[i, k, j] + shift, lows[j]), highs[j])
+                    previous_error[lane, j] = error
+                    previous_measured[lane, j] = measured[j]
+                if controller == COMPUTED_TORQUE:
+                    t1, t2 = computed_torque(m1, m2, w1, w2, feedforward[k, 0] + tau[i, k, 0],
+                                             feedforward[k, 1] + tau[i, k, 1], model)
+                    tau[i, k, 0] = min(max(t1, lows[0]), highs[0])
+                    tau[i, k, 1] = min(max(t2, lows[1]), highs[1])
+                ready[lane] = False
+                if k < n - 1:   # on to the interval [t_k, t_k+1] under this torque
+                    lanes[_U1 * width + lane], lanes[_U2 * width + lane] = tau[i, k, 0], tau[i, k, 1]
+                    busy[lane] = True
+                    elapsed[lane], attempts[lane], stiff[lane], calm[lane], outcome[lane] = 0.0, 0, 0, 0, 0
+        if not busy.any():
             break
-        u1, u2 = tau[k, 0], tau[k, 1]
         if substeps > 0:
-            q1, q2, w1, w2 = _rk4_interval(q1, q2, w1, w2, u1, u2, c, dt, substeps)
+            _rk4_steps(lanes, width, c, dt, substeps)
+            arrived[:] = busy
         else:
-            q1, q2, w1, w2, h, reason = _adaptive_interval(q1, q2, w1, w2, u1, u2, c, dt, h, tolerance)
-            if reason != 0:
-                states[k + 1:, :] = np.nan
-                return states, tau, k + 1, reason
-        finite = math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)
-        if not finite or abs(w1) > MAX_SPEED or abs(w2) > MAX_SPEED or abs(q1) > MAX_ANGLE or abs(q2) > MAX_ANGLE:
-            states[k + 1:, :] = np.nan
-            return states, tau, k + 1, DIVERGED
-    return states, tau, -1, 0
+            _adaptive_round(lanes, width, c, dt, tolerance, busy, h, elapsed, pieces, attempts, stiff, calm,
+                            arrived, outcome)
+        for lane in range(width):
+            if not arrived[lane]:
+                continue
+            busy[lane] = False
+            i, k = run[lane], sample[lane] + 1
+            q1, q2 = lanes[_Q1 * width + lane], lanes[_Q2 * width + lane]
+            w1, w2 = lanes[_W1 * width + lane], lanes[_W2 * width + lane]
+            finite = math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)
+            if outcome[lane] != 0:
+                reason[i] = outcome[lane]
+            elif not finite or abs(w1) > MAX_SPEED or abs(w2) > MAX_SPEED or abs(q1) > MAX_ANGLE or \
+                    abs(q2) > MAX_ANGLE:
+                reason[i] = DIVERGED
+            else:
+                sample[lane], ready[lane] = k, True
+                continue
+            states[i, k:, :] = np.nan   # the set has failed; the lane takes the next one
+            failed_at[i] = k
+
+
+@_compiled()
+def _closed_loop_single(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
+                        anti_windup, on_measurement, filter_coefficient, tracking_gain,
+                        p_weight, d_weight, motor, has_motor, noise, resolution, preload,
+                        controller, feedforward, model, states, tau, failed_at, reason):
+    """:func:`_closed_loop` in one lane, for one gain set.
+
+    Called from compiled code, the width is a literal once, when compiling;
+    called from Python, every call would go through numba's literal dispatch
+    again (about 0.1 s).
+    """
+    _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
+                 anti_windup, on_measurement, filter_coefficient, tracking_gain,
+                 p_weight, d_weight, motor, has_motor, noise, resolution, preload,
+                 controller, feedforward, model, states, tau, failed_at, reason, 1)
 
 
 @_compiled(parallel=True)
 def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                        anti_windup, on_measurement, filter_coefficient, tracking_gain,
                        p_weight, d_weight, motor, has_motor, noise, resolution, preload,
-                       controller, feedforward, model):
-    """The fast engine's loop once per gain set (rows of kp, ki, kd), the sets run in parallel.
+                       controller, feedforward, model, states, tau, failed_at, reason):
+    """:func:`_closed_loop` for many gain sets, :data:`LANES` lanes at a time, in ``groups`` running in parallel.
 
-    Returns ``(states (m, n, 4), tau (m, n, 2), failed_at (m,), reason (m,))``.
+    Group g takes every ``groups``-th set from the g-th, so that each group
+    holds a share of a sweep's slow corners and the cores finish together.
     """
-    count, n = kp.shape[0], q_des.shape[0]
-    states = np.empty((count, n, 4))
-    tau = np.empty((count, n, 2))
-    failed_at = np.empty(count, dtype=np.int64)
-    reason = np.empty(count, dtype=np.int64)
-    for i in prange(count):
-        states[i], tau[i], failed_at[i], reason[i] = _closed_loop(
-            q_des, x0, c, kp[i], ki[i], kd[i], dt, limit, substeps, tolerance,
-            anti_windup, on_measurement, filter_coefficient, tracking_gain,
-            p_weight, d_weight, motor, has_motor, noise, resolution, preload,
-            controller, feedforward, model)
-    return states, tau, failed_at, reason
+    groups = min(kp.shape[0], GROUPS)
+    for group in prange(groups):
+        _closed_loop(q_des, x0, c, kp[group::groups], ki[group::groups], kd[group::groups], dt, limit, substeps,
+                     tolerance, anti_windup, on_measurement, filter_coefficient, tracking_gain,
+                     p_weight, d_weight, motor, has_motor, noise, resolution, preload,
+                     controller, feedforward, model, states[group::groups], tau[group::groups],
+                     failed_at[group::groups], reason[group::groups], LANES)
 
 
 # Files whose code the kernels compile in: an edit to any of them must invalidate the cache.
-_COMPILED_SOURCES = ("arm.py", "dynamics.py", "pid.py", "joint.py", "_kernel.py")
+_COMPILED_SOURCES = ("arm.py", "dynamics.py", "pid.py", "joint.py", "_trig.py", "_kernel.py")
 
 
 def _drop_stale_compiled_kernels() -> None:

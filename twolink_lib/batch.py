@@ -7,16 +7,17 @@ different PID gain sets and returns the metrics of every run as arrays
 Each run is exactly the fast engine's run, bit for bit: the compiled loop of
 ``twolink_lib._kernel`` (same PID law with saturation and every
 :class:`~twolink_lib.pid.PIDOptions`, same error-controlled steps or RK4
-substeps) is called once per
-gain set, the sets spread over the CPU cores by numba's ``prange``. Reusing
-that one loop keeps a single source of truth for the control law and the
-integrator, so a batch agrees with single :func:`~twolink_lib.closed_loop.simulate`
-runs to round-off. (A numpy RK4 vectorised over the sets was measured too:
-with the 8 substeps needed for 1e-6 rad it takes about 1.7 s for 1,000 sets
-against about 0.5 s here, and it would need a second copy of the PID law.)
+substeps) runs the sets eight at a time in the lanes of vector
+instructions, in groups spread over the CPU cores by numba's ``prange``.
+Reusing that one loop keeps a single source of truth for the control law
+and the integrator, so a batch agrees with single
+:func:`~twolink_lib.closed_loop.simulate` runs bit for bit. (A numpy RK4
+vectorised over the sets was measured too: with the 8 substeps needed for
+1e-6 rad it took about 1.7 s for 1,000 sets, and it would need a second
+copy of the PID law.)
 
-The metrics are computed from all the runs at once with numpy, with the
-definitions of :mod:`twolink_lib.metrics`.
+The metrics come from :func:`~twolink_lib.metrics.stack_metrics`, the
+definitions of :mod:`twolink_lib.metrics` compiled for stacks of runs.
 """
 
 from __future__ import annotations
@@ -29,16 +30,16 @@ import numpy as np
 from . import _kernel
 from ._validation import count, gain_sets
 from .closed_loop import _fast_options
-from .kinematics import hand_position
-from .metrics import RunMetrics, run_metrics
+from .metrics import RunMetrics, stack_metrics
 from .scenario import Scenario
 from .trajectory import sampled_reference
 
 __all__ = ["simulate_batch", "BatchMetrics", "MEMORY_BUDGET", "MAX_SETS"]
 
 # Runs simulated per call of the compiled kernel, at most: bounds the memory of the
-# histories (about 48 kB per run at 1,001 samples) whatever N is.
-_CHUNK = 256
+# histories (about 48 kB per run at 1,001 samples) whatever N is; a thousand sets go in
+# one call, so the lanes and the cores stay busy until the end of the sweep.
+_CHUNK = 1024
 
 #: The default memory budget of one call, in bytes, for the histories of the runs
 #: simulated at once and the metrics' temporaries; the runs go in chunks that fit.
@@ -47,10 +48,9 @@ MEMORY_BUDGET = 1 << 30
 #: More gain sets than this in one call is a typo (about 8 minutes of work on two cores).
 MAX_SETS = 1_000_000
 
-# Bytes per sample of one run: the history (4 states + 2 torques) and the metrics'
-# temporaries (hand position, errors, masks; 13 to 16 doubles measured with tracemalloc,
-# which does not see the compiled kernel's 6): 24 doubles, with a margin.
-_BYTES_PER_SAMPLE = 8 * 24
+# Bytes per sample of one run: the history (4 states + 2 torques; the compiled metrics
+# need no temporaries per sample), with a margin: 8 doubles.
+_BYTES_PER_SAMPLE = 8 * 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,7 +162,7 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int | None = Non
     for first in range(0, sets, chunk):
         rows = slice(first, first + chunk)
         states, tau, failed_at, _ = _kernel.run_batch(args, kp[rows], ki[rows], kd[rows], steps, tolerance)
-        for name, values in asdict(_metrics(scenario, t, states, q_des, tau, xe_d, ye_d)).items():
+        for name, values in asdict(stack_metrics(scenario, t, states, tau, q_des, xe_d, ye_d)).items():
             values[failed_at >= 0] = math.nan
             metrics[name][rows] = values
         diverged[rows] = failed_at >= 0
@@ -185,11 +185,3 @@ def _size(nbytes: int) -> str:
         if nbytes >= scale:
             return f"{nbytes / scale:.3g} {unit}"
     return f"{nbytes} bytes"
-
-
-def _metrics(scenario: Scenario, t, states, q_des, tau, xe_d, ye_d) -> RunMetrics:
-    """SimulationResult's metrics for a stack of runs: states (m, n, 4), tau (m, n, 2)."""
-    q = states[..., :2]
-    xe, ye = hand_position(q, scenario.arm)   # unchecked: diverged runs hold NaN
-    with np.errstate(invalid="ignore"):   # diverged runs hold NaN; their metrics are replaced
-        return run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)

@@ -17,7 +17,9 @@ damping is its own term.
 The ``*_terms`` functions are the single source of the formulas. They take
 plain numbers (or arrays of equal shape) and a coefficient tuple, so the
 compiled simulation kernel calls exactly the same code as the public,
-array-friendly functions.
+array-friendly functions. Each has a ``*_terms_trig`` twin that takes the
+sines and cosines instead of the angles: the kernel computes those with its
+own vectorisable ``twolink_lib._trig.sin_cos``, numpy everywhere else.
 """
 
 from __future__ import annotations
@@ -56,8 +58,14 @@ __all__ = ["mass_matrix", "coriolis_matrix", "gravity_vector", "damping_matrix",
 @register_jitable
 def mass_terms(q2, c):
     """Entries ``(m11, m12, m22)`` of the symmetric mass matrix."""
+    return mass_terms_trig(np.cos(q2), c)
+
+
+@register_jitable
+def mass_terms_trig(cos2, c):
+    """:func:`mass_terms` given ``cos q2``."""
     L1, r1, r2, m1, m2, I1, I2 = c[C_L1], c[C_R1], c[C_R2], c[C_M1], c[C_M2], c[C_I1], c[C_I2]
-    coupling = m2 * L1 * r2 * np.cos(q2)
+    coupling = m2 * L1 * r2 * cos2
     m22 = I2 + m2 * r2 * r2
     m12 = m22 + coupling
     m11 = I1 + m1 * r1 * r1 + m2 * L1 * L1 + m22 + 2.0 * coupling
@@ -67,16 +75,28 @@ def mass_terms(q2, c):
 @register_jitable
 def coriolis_terms(q2, dq1, dq2, c):
     """Entries ``(c11, c12, c21, c22)`` of the Christoffel-form C matrix."""
-    h = c[C_M2] * c[C_L1] * c[C_R2] * np.sin(q2)
+    return coriolis_terms_trig(np.sin(q2), dq1, dq2, c)
+
+
+@register_jitable
+def coriolis_terms_trig(sin2, dq1, dq2, c):
+    """:func:`coriolis_terms` given ``sin q2``."""
+    h = c[C_M2] * c[C_L1] * c[C_R2] * sin2
     return -h * dq2, -h * (dq1 + dq2), h * dq1, 0.0 * h
 
 
 @register_jitable
 def gravity_terms(q1, q2, c):
     """Entries ``(g1, g2)`` of the gravity torque vector, ``g = dV/dq``."""
+    return gravity_terms_trig(np.cos(q1), np.cos(q1 + q2), c)
+
+
+@register_jitable
+def gravity_terms_trig(cos1, cos12, c):
+    """:func:`gravity_terms` given ``cos q1`` and ``cos(q1 + q2)``."""
     L1, r1, r2, m1, m2, grav = c[C_L1], c[C_R1], c[C_R2], c[C_M1], c[C_M2], c[C_G]
-    g2 = m2 * r2 * grav * np.cos(q1 + q2)
-    g1 = (m1 * r1 + m2 * L1) * grav * np.cos(q1) + g2
+    g2 = m2 * r2 * grav * cos12
+    g1 = (m1 * r1 + m2 * L1) * grav * cos1 + g2
     return g1, g2
 
 
@@ -98,10 +118,21 @@ def reflected_acceleration_terms(q1, q2, dq1, dq2, tau1, tau2, c, jr1, jr2):
     geared motors' rotors seen from the joints (:mod:`twolink_lib.joint`).
     Adding 0.0 changes no bit, so with zeros this is the arm's own equations.
     """
-    m11, m12, m22 = mass_terms(q2, c)
+    return acceleration_terms_trig(np.cos(q1), np.cos(q2), np.sin(q2), np.cos(q1 + q2),
+                                   dq1, dq2, tau1, tau2, c, jr1, jr2)
+
+
+@register_jitable
+def acceleration_terms_trig(cos1, cos2, sin2, cos12, dq1, dq2, tau1, tau2, c, jr1, jr2):
+    """:func:`reflected_acceleration_terms` given ``cos q1, cos q2, sin q2, cos(q1 + q2)``.
+
+    The compiled loop passes its own vectorisable sine and cosine
+    (``twolink_lib._trig``); everything else passes numpy's.
+    """
+    m11, m12, m22 = mass_terms_trig(cos2, c)
     m11, m22 = m11 + jr1, m22 + jr2
-    c11, c12, c21, c22 = coriolis_terms(q2, dq1, dq2, c)
-    g1, g2 = gravity_terms(q1, q2, c)
+    c11, c12, c21, c22 = coriolis_terms_trig(sin2, dq1, dq2, c)
+    g1, g2 = gravity_terms_trig(cos1, cos12, c)
     rhs1 = tau1 - (c11 * dq1 + c12 * dq2) - g1 - c[C_B1] * dq1
     rhs2 = tau2 - (c21 * dq1 + c22 * dq2) - g2 - c[C_B2] * dq2
     det = m11 * m22 - m12 * m12

@@ -22,10 +22,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import prange
 
+from ._jit import compiled
 from ._validation import real_number
 
-__all__ = ["circle_phase", "at_torque_limit", "circle_errors", "RunMetrics", "run_metrics",
+__all__ = ["circle_phase", "at_torque_limit", "circle_errors", "RunMetrics", "run_metrics", "stack_metrics",
            "TuningSpec", "TUNING_SPEC", "ResponseMetrics", "response_metrics", "format_metrics",
            "METRIC_STYLES"]
 
@@ -123,6 +125,61 @@ def run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d) -> RunMetrics:
     if np.ndim(xe) == 1:
         values = {name: float(value) for name, value in values.items()}
     return RunMetrics(**values)
+
+
+def stack_metrics(scenario, t, states, tau, q_des, xe_d, ye_d) -> RunMetrics:
+    """:func:`run_metrics` of a stack of runs straight from their histories, compiled: the batch's metrics.
+
+    ``states`` (m, n, 4) and ``tau`` (m, n, 2) are the runs' histories,
+    ``q_des`` (n, 2), ``xe_d`` and ``ye_d`` (n,) the reference they share;
+    the hand's position comes from the arm's forward kinematics. The same
+    definitions as :func:`run_metrics`, in one pass over each run with the
+    runs shared among the cores: at 1,000 runs of 1,001 samples it takes
+    about a tenth of the time numpy takes for them (whose trigonometry and
+    temporaries were a third of ``simulate_batch``'s time). The two agree to
+    round-off, the order of the sums (``tests/test_metrics.py``).
+
+    >>> from twolink_lib import paper_scenario
+    >>> t = np.array([4.0, 5.0, 6.0]); tau = np.array([[[10.0, 0], [1, 0], [0, 0]]])
+    >>> states = np.zeros((1, 3, 4)); states[0, :, 0] = np.pi / 2   # the hand at (0, 0.5)
+    >>> m = stack_metrics(paper_scenario(), t, states, tau, np.zeros((3, 2)),
+    ...                   np.array([0.0, 0.003, 0.0]), np.array([0.5, 0.504, 0.5]))
+    >>> print(f"{1e3 * m.circle_rms[0]:.3f} mm, {m.max_joint_error[0]:.3f} rad, {m.saturation[0]:.3f}")
+    3.536 mm, 1.571 rad, 0.333
+    """
+    circle = np.flatnonzero(circle_phase(t, scenario.path.circle_start))
+    at_limit = scenario.torque_limit * (1 - 1e-12)   # at_torque_limit's threshold
+    values = _stack_metrics(np.asarray(states, dtype=float), np.asarray(tau, dtype=float),
+                            np.asarray(q_des, dtype=float), circle, np.asarray(xe_d, dtype=float),
+                            np.asarray(ye_d, dtype=float), scenario.arm.L1, scenario.arm.L2, at_limit)
+    return RunMetrics(*values)
+
+
+@compiled(parallel=True)
+def _stack_metrics(states, tau, q_des, circle, xe_d, ye_d, L1, L2, at_limit):
+    """The five metrics of every run, as arrays of shape (m,); NaN in a run's history gives NaN."""
+    runs, n = states.shape[0], states.shape[1]
+    rms, largest, joint_error, peak, saturation = (np.empty(runs), np.empty(runs), np.empty(runs),
+                                                   np.empty(runs), np.empty(runs))
+    for i in prange(runs):
+        squares, worst = 0.0, 0.0
+        for k in circle:
+            q1, q12 = states[i, k, 0], states[i, k, 0] + states[i, k, 1]
+            error = math.hypot(L1 * np.cos(q1) + L2 * np.cos(q12) - xe_d[k],
+                               L1 * np.sin(q1) + L2 * np.sin(q12) - ye_d[k])
+            squares += error * error
+            worst = error if not error <= worst else worst   # NaN wins, as in numpy's max
+        rms[i] = math.sqrt(squares / circle.shape[0]) if circle.shape[0] > 0 else math.nan
+        largest[i] = worst if circle.shape[0] > 0 else math.nan
+        worst_joint, worst_torque, saturated = 0.0, 0.0, 0
+        for k in range(n):
+            for j in range(2):
+                e, u = abs(q_des[k, j] - states[i, k, j]), abs(tau[i, k, j])
+                worst_joint = e if not e <= worst_joint else worst_joint
+                worst_torque = u if not u <= worst_torque else worst_torque
+            saturated += abs(tau[i, k, 0]) >= at_limit or abs(tau[i, k, 1]) >= at_limit
+        joint_error[i], peak[i], saturation[i] = worst_joint, worst_torque, saturated / n
+    return rms, largest, joint_error, peak, saturation
 
 
 # --- the tuning lesson's measures -----------------------------------------------------------

@@ -1,0 +1,51 @@
+"""stack_metrics, the batch's compiled metrics, against run_metrics, the definitions in numpy."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from twolink_lib import _kernel, paper_scenario
+from twolink_lib.kinematics import hand_position
+from twolink_lib.metrics import run_metrics, stack_metrics
+from twolink_lib.trajectory import sampled_reference
+
+NAMES = ("circle_rms", "circle_max", "max_joint_error", "peak_torque", "saturation")
+
+
+def histories(scenario, gains):
+    """The fast engine's states and torques for each (kp, ki, kd) of ``gains``, and the reference."""
+    xe_d, ye_d, q_des = sampled_reference(scenario.path, scenario.dt, scenario.n_samples, scenario.arm,
+                                          scenario.elbow)
+    kp, ki, kd = (np.array([g[i] for g in gains], dtype=float) for i in range(3))
+    states, tau, failed_at, _ = _kernel.run_batch(_kernel.pack(scenario, q_des), kp, ki, kd)
+    return states, tau, failed_at, q_des, xe_d, ye_d
+
+
+@pytest.mark.parametrize("t_final", [10.0, 4.0], ids=["with the circle", "ending before the circle"])
+def test_stack_metrics_are_run_metrics_to_round_off(t_final):
+    scenario = dataclasses.replace(paper_scenario(), t_final=t_final, torque_limit=math.inf)
+    # the paper's gains, a saturating-free soft set, an integral-heavy one and one that diverges
+    gains = [((20, 20), (40, 40), (2, 0.1)), ((10, 5), (0, 0), (1, 0.05)), ((30, 15), (120, 80), (1.5, 0.1)),
+             ((20, 20), (40, 40), (5, 5))]
+    states, tau, failed_at, q_des, xe_d, ye_d = histories(scenario, gains)
+    assert failed_at.tolist()[:3] == [-1, -1, -1] and failed_at[3] > 0
+    compiled = stack_metrics(scenario, scenario.times, states, tau, q_des, xe_d, ye_d)
+    xe, ye = hand_position(states[..., :2], scenario.arm)
+    with np.errstate(invalid="ignore"):
+        numpy = run_metrics(scenario, scenario.times, states[..., :2], q_des, tau, xe, ye, xe_d, ye_d)
+    for name in NAMES:
+        ours, theirs = getattr(compiled, name), getattr(numpy, name)
+        np.testing.assert_allclose(ours[:3], theirs[:3], rtol=1e-13, atol=0, err_msg=name)
+        assert math.isnan(ours[3]) == math.isnan(theirs[3]), name   # NaN where numpy has NaN
+    if t_final < scenario.path.circle_start:
+        assert np.isnan(compiled.circle_rms).all() and np.isnan(compiled.circle_max).all()
+
+
+def test_saturation_counts_samples_at_the_limit_on_either_joint():
+    scenario = paper_scenario()
+    t = np.array([4.0, 5.0, 6.0, 7.0])
+    tau = np.array([[[10.0, 0.0], [0.0, -10.0], [10.0, 10.0], [9.99, 0.0]]])
+    metrics = stack_metrics(scenario, t, np.zeros((1, 4, 4)), tau, np.zeros((4, 2)), np.zeros(4), np.zeros(4))
+    assert metrics.saturation[0] == pytest.approx(0.75) and metrics.peak_torque[0] == 10.0
