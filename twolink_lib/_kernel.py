@@ -10,10 +10,18 @@ needs to read first:
   the motors' torque-speed lines, the sensor's resolution and its noise drawn
   once from its seed, the controller mode's code, its feed-forward per sample
   and the model's coefficients);
-* :func:`run` (one run) and :func:`run_batch` (one run per gain set, the sets
-  spread over the cores), the only callers of the compiled loop;
+* :func:`run` (one run) and :func:`run_batch` (one run per gain set), the
+  only callers of the compiled loop;
+* the lanes: the loop integrates :data:`LANES` gain sets at once, each in a
+  lane of vector instructions (the trigonometry is ``twolink_lib._trig``'s,
+  plain arithmetic, for that). Each lane takes the next set as soon as its
+  last one ends and keeps its own time line, so no lane waits for a slower
+  one; a batch's sets are dealt round-robin into groups, one group per core
+  at a time. A set's arithmetic is the same in any lane, next to any other
+  sets, or alone (one lane, ``simulate``): a batch gives ``simulate``'s
+  bits;
 * the two ways the loop integrates the arm over one control interval: the
-  default error-controlled Dormand-Prince 5(4) steps (:func:`_adaptive_interval`,
+  default error-controlled Dormand-Prince 5(4) steps (:func:`_adaptive_round`,
   ``substeps=0``) and fixed-step RK4 (``substeps >= 1``, the engine before
   issue 16);
 * the clean-up of cached compiled kernels that are older than the formulas
@@ -63,9 +71,10 @@ PID_ONLY, PID_GRAVITY, COMPUTED_TORQUE = range(len(CONTROLLERS))
 #: ``substeps`` value that asks the loop for error-controlled steps instead of fixed RK4 steps.
 ADAPTIVE = 0
 
-#: Gain sets the loop integrates together, as the lanes of vector instructions (eight: two AVX
-#: registers of doubles; measured against 4 and 16 in tools/bench.py's notes). One lane when
-#: numba's JIT is disabled, where lanes would only multiply the plain-Python work.
+#: Gain sets the loop integrates together, as the lanes of vector instructions: eight, two AVX
+#: registers of doubles (at 8 lanes a Dormand-Prince evaluation costs about 10 ns a set, against
+#: about 40 ns one set at a time with the C library's sine and cosine). One lane when numba's JIT
+#: is disabled, where lanes would only multiply the plain-Python work.
 LANES = 1 if config.DISABLE_JIT else 8
 
 #: Groups a batch's sets are dealt into, at most: each group runs on one core, its sets LANES at a time.
