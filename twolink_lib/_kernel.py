@@ -645,7 +645,8 @@ def _drop_stale_compiled_kernels() -> None:
     Runs once, when this module is imported. numba recompiles a cached kernel
     only when the file that defines it changes, but the kernels here also
     compile in the formulas of ``dynamics.py``, the indices of ``arm.py``,
-    the control law of ``pid.py`` and the real joint of ``joint.py``; without this, an edit to any of them
+    the control law of ``pid.py``, the real joint of ``joint.py`` and the
+    trigonometry of ``_trig.py``; without this, an edit to any of them
     would be silently ignored by the fast engine. The cache folder is
     numba's choice (next to the sources, or a per-user folder when that is
     read-only); a file that cannot be removed is left alone rather than
@@ -655,10 +656,10 @@ def _drop_stale_compiled_kernels() -> None:
     newest = max((package / name).stat().st_mtime for name in _COMPILED_SOURCES)
     cache = getattr(getattr(_closed_loop, "_cache", None), "_cache_path", None)
     for folder in {package / "__pycache__", *([Path(cache)] if cache else [])}:
-        for index in folder.glob("_kernel.*.nbi"):
+        for entry in folder.glob("_kernel.*.nb[ic]"):   # the index and the compiled code it points to
             try:
-                if index.stat().st_mtime < newest:
-                    index.unlink()
+                if entry.stat().st_mtime < newest:
+                    entry.unlink()
             except OSError:  # removed by another process first, or not ours to remove
                 pass
 

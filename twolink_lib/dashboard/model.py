@@ -411,7 +411,9 @@ HEAT_MAP_PLANES = {"joint 1: Kp x Kd": ("kp1", "kd1"), "joint 2: Kp x Kd": ("kp2
 HEAT_MAP_SIZE = 30
 HEAT_MAP_SMALLEST = 12
 HEAT_MAP_BUDGET = 0.4   # s per map, so dragging a slider feels live
-HEAT_MAP_COST = 7.5e-8  # s per run, sample and RK4 substep before the first map: 0.6 ms per paper run, 2 cores
+#: s per run, sample and RK4 substep, assumed before the first map: 2.7e-8 measured on two quiet
+#: cores (a 30 x 30 map in 0.1 s), with room for a busy machine.
+HEAT_MAP_COST = 4e-8
 
 #: The map's longest RK4 step in s, twice the dashboard's: it halves the cost; the maps agree with
 #: 1.25 ms steps to 1e-6 of the circle RMS except in runs that chatter at the torque limit
