@@ -42,7 +42,7 @@ __all__ = ["simulate_batch", "BatchMetrics", "MEMORY_BUDGET", "MAX_SETS"]
 _CHUNK = 1024
 
 #: The default memory budget of one call, in bytes, for the histories of the runs
-#: simulated at once and the metrics' temporaries; the runs go in chunks that fit.
+#: simulated at once; the runs go in chunks that fit.
 MEMORY_BUDGET = 1 << 30
 
 #: More gain sets than this in one call is a typo (about 8 minutes of work on two cores).

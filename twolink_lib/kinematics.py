@@ -70,11 +70,9 @@ def hand_position(q: np.ndarray, arm: ArmParams):
 
     ``q`` is a float ndarray of shape (..., 2); returns ``(x, y)`` arrays of shape (...).
     """
-    # Contiguous angles: numpy's vectorised sine and cosine skip strided views (1.6x slower).
-    theta1 = q[..., 0].copy()
-    theta12 = theta1 + q[..., 1]
-    x = arm.L1 * np.cos(theta1) + arm.L2 * np.cos(theta12)
-    y = arm.L1 * np.sin(theta1) + arm.L2 * np.sin(theta12)
+    theta1, theta2 = q[..., 0], q[..., 1]
+    x = arm.L1 * np.cos(theta1) + arm.L2 * np.cos(theta1 + theta2)
+    y = arm.L1 * np.sin(theta1) + arm.L2 * np.sin(theta1 + theta2)
     return x, y
 
 

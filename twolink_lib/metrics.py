@@ -134,10 +134,10 @@ def stack_metrics(scenario, t, states, tau, q_des, xe_d, ye_d) -> RunMetrics:
     ``q_des`` (n, 2), ``xe_d`` and ``ye_d`` (n,) the reference they share;
     the hand's position comes from the arm's forward kinematics. The same
     definitions as :func:`run_metrics`, in one pass over each run with the
-    runs shared among the cores: at 1,000 runs of 1,001 samples it takes
-    about a tenth of the time numpy takes for them (whose trigonometry and
-    temporaries were a third of ``simulate_batch``'s time). The two agree to
-    round-off, the order of the sums (``tests/test_metrics.py``).
+    runs shared among the cores: 1,000 runs of 1,001 samples take 21 ms
+    here, against 163 ms for :func:`run_metrics` with numpy's trigonometry
+    and temporaries. The two agree to round-off, the order of the sums
+    (``tests/test_metrics.py``).
 
     >>> from twolink_lib import paper_scenario
     >>> t = np.array([4.0, 5.0, 6.0]); tau = np.array([[[10.0, 0], [1, 0], [0, 0]]])
