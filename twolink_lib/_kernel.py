@@ -159,6 +159,8 @@ def pack(scenario, q_des) -> KernelArgs:
     anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight = \
         scenario.pid.codes(scenario.dt)
     q_des = np.ascontiguousarray(q_des, dtype=float)
+    if not q_des.flags.writeable:   # a read-only array is another type to numba: a second compile
+        q_des = q_des.copy()
     actuators, sensor = scenario.actuator, scenario.sensor
     motor = np.zeros((2, 3))
     if actuators is not None:
