@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from numba import config, literally, prange
+from numba import config, get_num_threads, literally, prange
 from numba.extending import register_jitable
 
 from ._jit import compiled as _compiled
@@ -77,7 +77,8 @@ ADAPTIVE = 0
 #: is disabled, where lanes would only multiply the plain-Python work.
 LANES = 1 if config.DISABLE_JIT else 8
 
-#: Groups a batch's sets are dealt into, at most: each group runs on one core, its sets LANES at a time.
+#: Groups a batch's sets are dealt into, at most (or one per core where there are more cores): each
+#: group runs on one core, its sets LANES at a time.
 GROUPS = 8
 
 #: The adaptive steps' local error bound per step, relative to ``1 + |x_i|`` for every state
@@ -244,7 +245,7 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     if count == 1:   # one lane: a vector of eight would cost twice a single lane's work
         _closed_loop_single(*arguments)
     else:
-        _closed_loop_batch(*arguments)
+        _closed_loop_batch(*arguments, min(count, max(GROUPS, get_num_threads())))
     return states, tau, failed_at, reason
 
 
@@ -622,13 +623,12 @@ def _closed_loop_single(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance
 def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                        anti_windup, on_measurement, filter_coefficient, tracking_gain,
                        p_weight, d_weight, motor, has_motor, noise, resolution, preload,
-                       controller, feedforward, model, states, tau, failed_at, reason):
+                       controller, feedforward, model, states, tau, failed_at, reason, groups):
     """:func:`_closed_loop` for many gain sets, :data:`LANES` lanes at a time, in ``groups`` running in parallel.
 
     Group g takes every ``groups``-th set from the g-th, so that each group
     holds a share of a sweep's slow corners and the cores finish together.
     """
-    groups = min(kp.shape[0], GROUPS)
     for group in prange(groups):
         _closed_loop(q_des, x0, c, kp[group::groups], ki[group::groups], kd[group::groups], dt, limit, substeps,
                      tolerance, anti_windup, on_measurement, filter_coefficient, tracking_gain,
