@@ -56,7 +56,7 @@ exercises: setup-test
 	$(PY) tools/make_exercises.py
 
 dashboard: setup
-	JUPYTER_PATH=$(CURDIR)/share/jupyter $(BIN)/voila --no-browser --Voila.ip=127.0.0.1 --port=$(PORT) \
+	JUPYTER_PATH=$(CURDIR)/share/jupyter$${JUPYTER_PATH:+:$$JUPYTER_PATH} $(BIN)/voila --no-browser --Voila.ip=127.0.0.1 --port=$(PORT) \
 		--template=twolink notebooks/dashboard.ipynb
 
 # Needs the network: asks the package index about every pin of both files (no wheel is downloaded).
