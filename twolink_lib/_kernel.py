@@ -1,4 +1,4 @@
-"""The compiled control loop: its arguments, its two entry points and its cache.
+"""The compiled control loop: its arguments, its entry points, its lanes and its cache.
 
 This private module owns the fast engine's machinery and nothing a student
 needs to read first:
@@ -12,18 +12,15 @@ needs to read first:
   and the model's coefficients);
 * :func:`run` (one run) and :func:`run_batch` (one run per gain set), the
   only callers of the compiled loop;
-* the lanes: the loop integrates :data:`LANES` gain sets at once, each in a
-  lane of vector instructions (the trigonometry is ``twolink_lib._trig``'s,
-  plain arithmetic, for that). Each lane takes the next set as soon as its
-  last one ends and keeps its own time line, so no lane waits for a slower
-  one; a batch's sets are dealt round-robin into groups, one group per core
-  at a time. A set's arithmetic is the same in any lane, next to any other
-  sets, or alone (one lane, ``simulate``): a batch gives ``simulate``'s
-  bits;
-* the two ways the loop integrates the arm over one control interval: the
-  default error-controlled Dormand-Prince 5(4) steps (:func:`_adaptive_round`,
-  ``substeps=0``) and fixed-step RK4 (``substeps >= 1``, the engine before
-  issue 16);
+* the lanes: the loop runs :data:`LANES` gain sets at once, each in a lane
+  of vector instructions (``twolink_lib._integrator`` owns the lanes' work
+  array and the integrators that step them: the default error-controlled
+  Dormand-Prince 5(4) steps, ``substeps=0``, and fixed-step RK4,
+  ``substeps >= 1``). Each lane takes the next set as soon as its last one
+  ends and keeps its own time line, so no lane waits for a slower one; a
+  batch's sets are dealt round-robin into groups, one group per core at a
+  time. A set's arithmetic is the same in any lane, next to any other sets,
+  or alone (one lane, ``simulate``): a batch gives ``simulate``'s bits;
 * the clean-up of cached compiled kernels that are older than the formulas
   they compile in.
 
@@ -42,16 +39,29 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from numba import config, get_num_threads, literally, prange
+from numba import get_num_threads, literally, prange
 from numba.extending import register_jitable
 
+from ._integrator import (
+    LANES,
+    Q1,
+    Q2,
+    ROWS,
+    STEP_BUDGET,
+    STIFF_STEPS,
+    TOO_MANY_STEPS,
+    U1,
+    U2,
+    W1,
+    W2,
+    adaptive_round,
+    rk4_steps,
+)
 from ._jit import compiled as _compiled
-from ._trig import sin_cos
 from .arm import C_B1, C_B2
 from .dynamics import (
     MAX_ANGLE,
     MAX_SPEED,
-    acceleration_terms_trig,
     coriolis_terms,
     gravity_terms,
     gravity_vector,
@@ -63,7 +73,7 @@ from .scenario import CONTROLLERS
 from .trajectory import joint_reference_rates
 
 __all__ = ["KernelArgs", "pack", "run", "run_batch", "ADAPTIVE", "LANES", "DEFAULT_TOLERANCE", "STEP_BUDGET",
-           "DIVERGED", "TOO_MANY_STEPS", "PID_ONLY", "PID_GRAVITY", "COMPUTED_TORQUE", "feedforward"]
+           "STIFF_STEPS", "DIVERGED", "TOO_MANY_STEPS", "PID_ONLY", "PID_GRAVITY", "COMPUTED_TORQUE", "feedforward"]
 
 #: The controller modes' codes in the kernel: their index in ``scenario.CONTROLLERS``.
 PID_ONLY, PID_GRAVITY, COMPUTED_TORQUE = range(len(CONTROLLERS))
@@ -71,11 +81,10 @@ PID_ONLY, PID_GRAVITY, COMPUTED_TORQUE = range(len(CONTROLLERS))
 #: ``substeps`` value that asks the loop for error-controlled steps instead of fixed RK4 steps.
 ADAPTIVE = 0
 
-#: Gain sets the loop integrates together, as the lanes of vector instructions: eight, two AVX
-#: registers of doubles (at 8 lanes a Dormand-Prince evaluation costs about 10 ns a set, against
-#: about 40 ns one set at a time with the C library's sine and cosine). One lane when numba's JIT
-#: is disabled, where lanes would only multiply the plain-Python work.
-LANES = 1 if config.DISABLE_JIT else 8
+#: Why a run stopped, the kernel's fourth result: the state left the sane range (DIVERGED), or
+#: the adaptive steps ran out of STEP_BUDGET or were held by stability, a stiff arm
+#: (TOO_MANY_STEPS, from ``_integrator``).
+DIVERGED = 1
 
 #: Groups a batch's sets are dealt into, at most (or one per core where there are more cores): each
 #: group runs on one core, its sets LANES at a time.
@@ -87,36 +96,6 @@ GROUPS = 8
 #: checks 1e-6 rad; 1e-5 would give 1.5e-6 rad at 50 ms), and a run saturated 23 % of the
 #: time within 3e-7 rad (1e-6 would give 7e-6 rad there, worse than 8 fixed RK4 substeps).
 DEFAULT_TOLERANCE = 1e-7
-
-#: Most Dormand-Prince steps (accepted or rejected) the adaptive loop takes per 10 ms of a
-#: control interval (at least one interval's worth) before it gives up: a run that needs
-#: more is stiff or violently fast, and the caller explains which. 64 is about 14 times the
-#: work of the old fixed 8 RK4 substeps; the paper scenario's worst interval (the first)
-#: takes 8, a 50 ms run's worst 20 to 50.
-STEP_BUDGET = 64
-
-#: Why a run stopped, the kernel's fourth result: the state left the sane range, or the
-#: adaptive steps ran out of STEP_BUDGET or were held by stability (a stiff arm).
-DIVERGED, TOO_MANY_STEPS = 1, 2
-
-# Dormand-Prince 5(4) (Hairer, Norsett and Wanner, Solving ODEs I, table 5.2): the stages'
-# coefficients, the fifth-order weights (the seventh stage's row, so the last evaluation is
-# the next step's first: FSAL) and the difference of the two orders' weights (the error).
-_A21 = 1.0 / 5.0
-_A31, _A32 = 3.0 / 40.0, 9.0 / 40.0
-_A41, _A42, _A43 = 44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0
-_A51, _A52, _A53, _A54 = 19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0
-_A61, _A62, _A63, _A64, _A65 = 9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0
-_B1, _B3, _B4, _B5, _B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0
-_E1, _E3, _E4, _E5, _E6, _E7 = (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0,
-                                22.0 / 525.0, -1.0 / 40.0)
-# The step-size controller: h_new = h * clip(SAFETY * err**(-1/5), SHRINK, GROW).
-_SAFETY, _SHRINK, _GROW = 0.9, 0.2, 5.0
-# Hairer's stiffness test: h |lambda| estimated from the last two stages beyond 3.25 (the
-# method's stability bound on the negative real axis is about 3.3) on this many accepted
-# steps in a row means that stability, not accuracy, holds the step.
-_STIFF_HL, _STIFF_STEPS, _CALM_STEPS = 3.25, 15, 6
-
 
 class KernelArgs(NamedTuple):
     """Everything the compiled loop needs, as plain numbers and C-ordered float arrays."""
@@ -275,197 +254,6 @@ def computed_torque(q1, q2, w1, w2, a1, a2, cm):
     return tau1, tau2
 
 
-@register_jitable(forceinline=True)
-def _acceleration(q1, q2, w1, w2, u1, u2, c):
-    """:func:`~twolink_lib.joint.loaded_acceleration` with :func:`~twolink_lib._trig.sin_cos` for the angles."""
-    sin2, cos2 = sin_cos(q2)
-    _, cos1 = sin_cos(q1)
-    _, cos12 = sin_cos(q1 + q2)
-    return acceleration_terms_trig(cos1, cos2, sin2, cos12, w1, w2, u1, u2, c, c[C_JR1], c[C_JR2])
-
-
-@register_jitable(forceinline=True)
-def _rk4_step(q1, q2, w1, w2, u1, u2, c, h):
-    """One classical RK4 step of length ``h`` under the torque (u1, u2)."""
-    # Stage s has rate rate_s (the angle's slope) and acceleration acc_s (the
-    # rate's slope); the suffix _1 or _2 is the joint.
-    acc1_1, acc1_2 = _acceleration(q1, q2, w1, w2, u1, u2, c)
-    rate2_1, rate2_2 = w1 + 0.5 * h * acc1_1, w2 + 0.5 * h * acc1_2
-    acc2_1, acc2_2 = _acceleration(q1 + 0.5 * h * w1, q2 + 0.5 * h * w2, rate2_1, rate2_2, u1, u2, c)
-    rate3_1, rate3_2 = w1 + 0.5 * h * acc2_1, w2 + 0.5 * h * acc2_2
-    acc3_1, acc3_2 = _acceleration(q1 + 0.5 * h * rate2_1, q2 + 0.5 * h * rate2_2, rate3_1, rate3_2, u1, u2, c)
-    rate4_1, rate4_2 = w1 + h * acc3_1, w2 + h * acc3_2
-    acc4_1, acc4_2 = _acceleration(q1 + h * rate3_1, q2 + h * rate3_2, rate4_1, rate4_2, u1, u2, c)
-    return (q1 + h / 6.0 * (w1 + 2.0 * rate2_1 + 2.0 * rate3_1 + rate4_1),
-            q2 + h / 6.0 * (w2 + 2.0 * rate2_2 + 2.0 * rate3_2 + rate4_2),
-            w1 + h / 6.0 * (acc1_1 + 2.0 * acc2_1 + 2.0 * acc3_1 + acc4_1),
-            w2 + h / 6.0 * (acc1_2 + 2.0 * acc2_2 + 2.0 * acc3_2 + acc4_2))
-
-
-@register_jitable(forceinline=True)
-def _larger(a, b):
-    """``max(a, b)`` as one comparison, which vectorises (NaN in ``b`` gives ``b``)."""
-    return a if a > b else b
-
-
-@register_jitable(forceinline=True)
-def _dormand_prince_step(q1, q2, w1, w2, u1, u2, c, h, tolerance):
-    """One Dormand-Prince 5(4) step of length ``h`` from (q, w) under the torque (u1, u2).
-
-    Stage s is the state (Q_s, W_s) with acceleration acc_s; its slope is
-    (W_s, acc_s). Returns the fifth-order state, the error norm (the largest
-    component of the embedded error over ``tolerance * (1 + |x_i|)``: accept
-    the step when it is <= 1) and 1.0 where Hairer's estimate of
-    ``h |lambda|`` from the last two stages is beyond the stability bound
-    (else 0.0). The first stage is evaluated here rather than carried from
-    the last step's seventh (FSAL): the same inputs, so the same bits, and
-    the lanes need not wait for each other's steps to line up.
-    """
-    acc1_1, acc1_2 = _acceleration(q1, q2, w1, w2, u1, u2, c)
-    # stage 2
-    Q2_1 = q1 + h * (_A21 * w1)
-    Q2_2 = q2 + h * (_A21 * w2)
-    W2_1 = w1 + h * (_A21 * acc1_1)
-    W2_2 = w2 + h * (_A21 * acc1_2)
-    acc2_1, acc2_2 = _acceleration(Q2_1, Q2_2, W2_1, W2_2, u1, u2, c)
-    # stage 3
-    Q3_1 = q1 + h * (_A31 * w1 + _A32 * W2_1)
-    Q3_2 = q2 + h * (_A31 * w2 + _A32 * W2_2)
-    W3_1 = w1 + h * (_A31 * acc1_1 + _A32 * acc2_1)
-    W3_2 = w2 + h * (_A31 * acc1_2 + _A32 * acc2_2)
-    acc3_1, acc3_2 = _acceleration(Q3_1, Q3_2, W3_1, W3_2, u1, u2, c)
-    # stage 4
-    Q4_1 = q1 + h * (_A41 * w1 + _A42 * W2_1 + _A43 * W3_1)
-    Q4_2 = q2 + h * (_A41 * w2 + _A42 * W2_2 + _A43 * W3_2)
-    W4_1 = w1 + h * (_A41 * acc1_1 + _A42 * acc2_1 + _A43 * acc3_1)
-    W4_2 = w2 + h * (_A41 * acc1_2 + _A42 * acc2_2 + _A43 * acc3_2)
-    acc4_1, acc4_2 = _acceleration(Q4_1, Q4_2, W4_1, W4_2, u1, u2, c)
-    # stage 5
-    Q5_1 = q1 + h * (_A51 * w1 + _A52 * W2_1 + _A53 * W3_1 + _A54 * W4_1)
-    Q5_2 = q2 + h * (_A51 * w2 + _A52 * W2_2 + _A53 * W3_2 + _A54 * W4_2)
-    W5_1 = w1 + h * (_A51 * acc1_1 + _A52 * acc2_1 + _A53 * acc3_1 + _A54 * acc4_1)
-    W5_2 = w2 + h * (_A51 * acc1_2 + _A52 * acc2_2 + _A53 * acc3_2 + _A54 * acc4_2)
-    acc5_1, acc5_2 = _acceleration(Q5_1, Q5_2, W5_1, W5_2, u1, u2, c)
-    # stage 6
-    Q6_1 = q1 + h * (_A61 * w1 + _A62 * W2_1 + _A63 * W3_1 + _A64 * W4_1 + _A65 * W5_1)
-    Q6_2 = q2 + h * (_A61 * w2 + _A62 * W2_2 + _A63 * W3_2 + _A64 * W4_2 + _A65 * W5_2)
-    W6_1 = w1 + h * (_A61 * acc1_1 + _A62 * acc2_1 + _A63 * acc3_1 + _A64 * acc4_1 + _A65 * acc5_1)
-    W6_2 = w2 + h * (_A61 * acc1_2 + _A62 * acc2_2 + _A63 * acc3_2 + _A64 * acc4_2 + _A65 * acc5_2)
-    acc6_1, acc6_2 = _acceleration(Q6_1, Q6_2, W6_1, W6_2, u1, u2, c)
-    # the fifth-order solution, and stage 7 at it
-    nq1 = q1 + h * (_B1 * w1 + _B3 * W3_1 + _B4 * W4_1 + _B5 * W5_1 + _B6 * W6_1)
-    nq2 = q2 + h * (_B1 * w2 + _B3 * W3_2 + _B4 * W4_2 + _B5 * W5_2 + _B6 * W6_2)
-    nw1 = w1 + h * (_B1 * acc1_1 + _B3 * acc3_1 + _B4 * acc4_1 + _B5 * acc5_1 + _B6 * acc6_1)
-    nw2 = w2 + h * (_B1 * acc1_2 + _B3 * acc3_2 + _B4 * acc4_2 + _B5 * acc5_2 + _B6 * acc6_2)
-    acc7_1, acc7_2 = _acceleration(nq1, nq2, nw1, nw2, u1, u2, c)
-    # the embedded error, component by component, against tolerance * (1 + |x_i|)
-    e_q1 = h * (_E1 * w1 + _E3 * W3_1 + _E4 * W4_1 + _E5 * W5_1 + _E6 * W6_1 + _E7 * nw1)
-    e_q2 = h * (_E1 * w2 + _E3 * W3_2 + _E4 * W4_2 + _E5 * W5_2 + _E6 * W6_2 + _E7 * nw2)
-    e_w1 = h * (_E1 * acc1_1 + _E3 * acc3_1 + _E4 * acc4_1 + _E5 * acc5_1 + _E6 * acc6_1 + _E7 * acc7_1)
-    e_w2 = h * (_E1 * acc1_2 + _E3 * acc3_2 + _E4 * acc4_2 + _E5 * acc5_2 + _E6 * acc6_2 + _E7 * acc7_2)
-    error = _larger(_larger(abs(e_q1) / (1.0 + _larger(abs(q1), abs(nq1))),
-                            abs(e_q2) / (1.0 + _larger(abs(q2), abs(nq2)))),
-                    _larger(abs(e_w1) / (1.0 + _larger(abs(w1), abs(nw1))),
-                            abs(e_w2) / (1.0 + _larger(abs(w2), abs(nw2))))) / tolerance
-    # Hairer's stiffness test: h |lambda| ~ h |f(x7) - f(x6)| / |x7 - x6| beyond _STIFF_HL, squared
-    d_q1, d_q2, d_w1, d_w2 = nq1 - Q6_1, nq2 - Q6_2, nw1 - W6_1, nw2 - W6_2
-    d_a1, d_a2 = acc7_1 - acc6_1, acc7_2 - acc6_2
-    slope = d_w1 * d_w1 + d_w2 * d_w2 + d_a1 * d_a1 + d_a2 * d_a2
-    spread = d_q1 * d_q1 + d_q2 * d_q2 + d_w1 * d_w1 + d_w2 * d_w2
-    stiff = 1.0 if h * h * slope > _STIFF_HL * _STIFF_HL * spread else 0.0
-    return nq1, nq2, nw1, nw2, error, stiff
-
-
-# The lanes' work array: row r of lane l is lanes[r * width + l]. One flat array whose rows sit at
-# offsets known when compiling (width is a literal), so the loops over the lanes need no overlap
-# checks and compile to vector instructions.
-_Q1, _Q2, _W1, _W2, _U1, _U2, _STEP = range(7)                          # a lane's state and input
-_NEW_Q1, _NEW_Q2, _NEW_W1, _NEW_W2, _ERROR, _STIFF = range(7, 13)        # one step's result
-_ROWS = 13
-
-
-@register_jitable(forceinline=True)
-def _rk4_steps(lanes, width, c, dt, substeps):
-    """``substeps`` RK4 steps over one interval ``dt`` for every lane, in place."""
-    h = dt / substeps
-    for _ in range(substeps):
-        for lane in range(width):
-            (lanes[_Q1 * width + lane], lanes[_Q2 * width + lane],
-             lanes[_W1 * width + lane], lanes[_W2 * width + lane]) = _rk4_step(
-                lanes[_Q1 * width + lane], lanes[_Q2 * width + lane], lanes[_W1 * width + lane],
-                lanes[_W2 * width + lane], lanes[_U1 * width + lane], lanes[_U2 * width + lane], c, h)
-
-
-@register_jitable(forceinline=True)
-def _dormand_prince_steps(lanes, width, c, tolerance):
-    """One Dormand-Prince step of length row _STEP for every lane, into the result rows."""
-    for lane in range(width):
-        (lanes[_NEW_Q1 * width + lane], lanes[_NEW_Q2 * width + lane], lanes[_NEW_W1 * width + lane],
-         lanes[_NEW_W2 * width + lane], lanes[_ERROR * width + lane], lanes[_STIFF * width + lane]) = \
-            _dormand_prince_step(lanes[_Q1 * width + lane], lanes[_Q2 * width + lane],
-                                 lanes[_W1 * width + lane], lanes[_W2 * width + lane],
-                                 lanes[_U1 * width + lane], lanes[_U2 * width + lane], c,
-                                 lanes[_STEP * width + lane], tolerance)
-
-
-@register_jitable(forceinline=True)
-def _adaptive_round(lanes, width, c, dt, tolerance, busy, h, elapsed, pieces, attempts, stiff, calm,
-                    arrived, outcome):
-    """One error-controlled step (accepted or not) for every ``busy`` lane; ``arrived`` marks those at ``t_{k+1}``.
-
-    Each lane cuts what is left of its interval into equal steps no longer
-    than its proposal ``h[lane]`` (carried from interval to interval), so its
-    last step ends exactly at ``t_{k+1}``, where the torque changes. A lane
-    that is not busy takes a step of length 0 whose result is ignored.
-    ``outcome[lane]`` becomes :data:`TOO_MANY_STEPS` (and ``arrived`` True)
-    when the interval took more than :data:`STEP_BUDGET` steps per 10 ms or
-    the arm proved stiff. The scalar algorithm before issue 16's lanes, step
-    for step.
-    """
-    for lane in range(width):
-        if busy[lane]:
-            remaining = dt - elapsed[lane]
-            pieces[lane] = max(math.ceil(remaining / h[lane] - 1e-9), 1)
-            lanes[_STEP * width + lane] = remaining / pieces[lane]
-        else:
-            lanes[_STEP * width + lane] = 0.0
-    _dormand_prince_steps(lanes, width, c, tolerance)
-    budget = STEP_BUDGET * max(math.ceil(dt / 0.01 - 1e-9), 1)
-    for lane in range(width):
-        arrived[lane] = False
-        if not busy[lane]:
-            continue
-        attempts[lane] += 1
-        step, error = lanes[_STEP * width + lane], lanes[_ERROR * width + lane]
-        if not error <= 1.0:   # too large, or NaN from a step that blew up: shorter
-            factor = _SHRINK if not error < math.inf else max(_SHRINK, _SAFETY * error ** -0.2)
-            h[lane] = step * factor
-        else:
-            for row in range(4):   # accept
-                lanes[row * width + lane] = lanes[(_NEW_Q1 + row) * width + lane]
-            # h = min(step * min(_GROW, _SAFETY * error**-0.2), dt), without the power when dt wins
-            reach = _SAFETY * step / dt
-            if error <= reach * reach * reach * reach * reach:
-                h[lane] = min(step * _GROW, dt)
-            else:
-                h[lane] = min(step * min(_GROW, _SAFETY * error ** -0.2), dt)
-            if lanes[_STIFF * width + lane] != 0.0:
-                stiff[lane], calm[lane] = stiff[lane] + 1, 0
-                if stiff[lane] == _STIFF_STEPS:
-                    outcome[lane], arrived[lane] = TOO_MANY_STEPS, True
-                    continue
-            else:
-                calm[lane] += 1
-                if calm[lane] == _CALM_STEPS:
-                    stiff[lane] = 0
-            if pieces[lane] == 1:
-                arrived[lane] = True
-                continue
-            elapsed[lane] += step
-        if attempts[lane] == budget:
-            outcome[lane], arrived[lane] = TOO_MANY_STEPS, True
-
-
 @_compiled()
 def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                  anti_windup, on_measurement, filter_coefficient, tracking_gain,
@@ -500,7 +288,7 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
     """
     literally(width)
     m, n = kp.shape[0], q_des.shape[0]
-    lanes = np.zeros(_ROWS * width)
+    lanes = np.zeros(ROWS * width)
     run = np.full(width, -1)            # the gain set in each lane, -1 for none
     sample = np.zeros(width, dtype=np.int64)   # the lane's set is at t_k, k = sample[lane]
     ready = np.zeros(width, dtype=np.bool_)    # the lane's controller is to run at t_k
@@ -521,7 +309,7 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
         for lane in range(width):
             while not busy[lane]:
                 if not ready[lane]:   # the lane's set has ended: take the next one, at t_0
-                    for row in range(_ROWS):   # the start state, where even an idle lane's arithmetic is harmless
+                    for row in range(ROWS):   # the start state, where even an idle lane's arithmetic is harmless
                         lanes[row * width + lane] = x0[row] if row < 4 else 0.0
                     if taken == m:
                         run[lane] = -1
@@ -533,8 +321,8 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                         integral[lane, j] = preload[j] / ki[i, j] if ki[i, j] > 0.0 else 0.0
                         previous_error[lane, j], previous_derivative[lane, j] = 0.0, 0.0
                 i, k = run[lane], sample[lane]
-                q1, q2 = lanes[_Q1 * width + lane], lanes[_Q2 * width + lane]
-                w1, w2 = lanes[_W1 * width + lane], lanes[_W2 * width + lane]
+                q1, q2 = lanes[Q1 * width + lane], lanes[Q2 * width + lane]
+                w1, w2 = lanes[W1 * width + lane], lanes[W2 * width + lane]
                 states[i, k, 0], states[i, k, 1], states[i, k, 2], states[i, k, 3] = q1, q2, w1, w2
                 m1, m2 = q1, q2
                 if noise.shape[0] > 0:
@@ -571,24 +359,24 @@ def _closed_loop(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
                     tau[i, k, 1] = min(max(t2, lows[1]), highs[1])
                 ready[lane] = False
                 if k < n - 1:   # on to the interval [t_k, t_k+1] under this torque
-                    lanes[_U1 * width + lane], lanes[_U2 * width + lane] = tau[i, k, 0], tau[i, k, 1]
+                    lanes[U1 * width + lane], lanes[U2 * width + lane] = tau[i, k, 0], tau[i, k, 1]
                     busy[lane] = True
                     elapsed[lane], attempts[lane], stiff[lane], calm[lane], outcome[lane] = 0.0, 0, 0, 0, 0
         if not busy.any():
             break
         if substeps > 0:
-            _rk4_steps(lanes, width, c, dt, substeps)
+            rk4_steps(lanes, width, c, dt, substeps)
             arrived[:] = busy
         else:
-            _adaptive_round(lanes, width, c, dt, tolerance, busy, h, elapsed, pieces, attempts, stiff, calm,
-                            arrived, outcome)
+            adaptive_round(lanes, width, c, dt, tolerance, busy, h, elapsed, pieces, attempts, stiff, calm,
+                           arrived, outcome)
         for lane in range(width):
             if not arrived[lane]:
                 continue
             busy[lane] = False
             i, k = run[lane], sample[lane] + 1
-            q1, q2 = lanes[_Q1 * width + lane], lanes[_Q2 * width + lane]
-            w1, w2 = lanes[_W1 * width + lane], lanes[_W2 * width + lane]
+            q1, q2 = lanes[Q1 * width + lane], lanes[Q2 * width + lane]
+            w1, w2 = lanes[W1 * width + lane], lanes[W2 * width + lane]
             finite = math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)
             if outcome[lane] != 0:
                 reason[i] = outcome[lane]
@@ -638,7 +426,7 @@ def _closed_loop_batch(q_des, x0, c, kp, ki, kd, dt, limit, substeps, tolerance,
 
 
 # Files whose code the kernels compile in: an edit to any of them must invalidate the cache.
-_COMPILED_SOURCES = ("arm.py", "dynamics.py", "pid.py", "joint.py", "_trig.py", "_kernel.py")
+_COMPILED_SOURCES = ("arm.py", "dynamics.py", "pid.py", "joint.py", "_trig.py", "_integrator.py", "_kernel.py")
 
 
 def _drop_stale_compiled_kernels() -> None:
@@ -648,7 +436,7 @@ def _drop_stale_compiled_kernels() -> None:
     only when the file that defines it changes, but the kernels here also
     compile in the formulas of ``dynamics.py``, the indices of ``arm.py``,
     the control law of ``pid.py``, the real joint of ``joint.py`` and the
-    trigonometry of ``_trig.py``; without this, an edit to any of them
+    trigonometry of ``_trig.py`` and the steps of ``_integrator.py``; without this, an edit to any of them
     would be silently ignored by the fast engine. The cache folder is
     numba's choice (next to the sources, or a per-user folder when that is
     read-only); a file that cannot be removed is left alone rather than

@@ -360,7 +360,7 @@ def _fast_failure_message(scenario: Scenario, args, states, tau, failed_at: int,
     if substeps is None:
         stiff = (f"the arm is stiff at t = {scenario.dt * last:.3f} s: its fastest mode is |lambda| = {rate:.3g} 1/s, "
                  f"so explicit steps are held by stability, not accuracy: the adaptive engine stopped after "
-                 f"{_kernel.STEP_BUDGET} steps in one interval or {_kernel._STIFF_STEPS} in a row at its stability "
+                 f"{_kernel.STEP_BUDGET} steps in one interval or {_kernel.STIFF_STEPS} in a row at its stability "
                  f"bound, and RK4 with 8 substeps (h = {h:.3g} s) has h |lambda| = {h * rate:.3g}, beyond its "
                  f"stability bound of about {_RK4_BOUND}")
     else:
