@@ -117,7 +117,8 @@ def test_an_edit_to_the_control_law_reaches_the_cached_kernel(tmp_path):
               "print(float(t.simulate(dataclasses.replace(t.paper_scenario(), t_final=1.0)).tau[0, 0]))")
 
     def first_torque():
-        env = {k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}
+        # Compiled here, not run as Python while another process compiles: the cached kernel is the point.
+        env = {**{k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}, "TWOLINK_PYTHON_START": "0"}
         done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env,
                               capture_output=True, text=True, check=True)
         return float(done.stdout.split()[-1])   # the last line: a first compile may print a notice before it

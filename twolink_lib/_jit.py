@@ -3,22 +3,30 @@
 This private module owns :func:`compiled`, the decorator of every numba
 kernel of the library (the closed loop in ``_kernel``, the batch metrics in
 ``metrics``), so that all of them cache the same way and fall back the same
-way; and the one line a student sees while a kernel compiles
+way; the one line a student sees while a kernel compiles
 (:class:`CompileNotice`): numba compiles on the first call on each machine,
-which takes seconds, and a cell that sits silent for them looks hung.
+which takes seconds, and a cell that sits silent for them looks hung; and
+the cold start (:func:`use_compiled`): while numba's cache holds no compiled
+loop for this computer, a small call runs the very same loop as plain Python
+(the same arithmetic, so the same bits, in about half a second for the
+paper's run) while ``python -m twolink_lib compile --background`` fills the
+cache in another process; a large call waits for that compile.
 """
 
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 from numba import njit
 from numba.core import event
 
-__all__ = ["compiled", "CompileNotice", "NOTICE", "NEXT_NOTICE", "NOTICE_SWITCH"]
+__all__ = ["compiled", "CompileNotice", "NOTICE", "NEXT_NOTICE", "NOTICE_SWITCH", "in_cache", "cache_folder", "CompileLock",
+           "use_compiled", "PYTHON_START_SWITCH", "PYTHON_START_LIMIT", "PYTHON_START_NOTICE", "WAIT_NOTICE"]
 
 #: What the student reads while the library's loops compile; " done in N s" ends the line.
 NOTICE = ("twolink_lib: compiling the simulation loops for this computer, once (usually 10 to 40 s; "
@@ -26,9 +34,28 @@ NOTICE = ("twolink_lib: compiling the simulation loops for this computer, once (
 #: The line of any later compile in the same session (the batch's lanes after the single run, say).
 NEXT_NOTICE = "twolink_lib: compiling one more loop, once ..."
 
-#: The environment variable that silences the notice when set to 0 (the tests' cold runs, whose saved
+#: The environment variable that silences the notices when set to 0 (the tests' cold runs, whose saved
 #: outputs were made warm).
 NOTICE_SWITCH = "TWOLINK_COMPILE_NOTICE"
+
+#: The line of a cold call that starts the loops as Python while another process compiles them.
+PYTHON_START_NOTICE = ("twolink_lib: compiling the fast loops for this computer in the background, once (usually "
+                       "10 to 40 s); until they are ready, runs take the same loops in plain Python: the same "
+                       "results, more slowly.\n")
+#: The line of a cold call too large for plain Python; " done in N s" ends it.
+WAIT_NOTICE = "twolink_lib: this run is large, so it waits for the loops compiling in the background ..."
+
+#: The environment variable that, set to 0, makes a cold call compile in its own process instead (the
+#: background compile itself, and tests of the compile).
+PYTHON_START_SWITCH = "TWOLINK_PYTHON_START"
+
+#: The largest cold call (gain sets x samples x cost per sample) that runs as plain Python: about 4 s on
+#: the machine the course is built on (0.3 s for the paper's 1,001 samples); a larger call waits for the
+#: background compile, which takes about 20 s there.
+PYTHON_START_LIMIT = 12_000
+
+#: How long a large call waits for the background compile before compiling in its own process, s.
+WAIT_LIMIT = 600.0
 
 
 def compiled(**options):
@@ -117,3 +144,184 @@ class CompileNotice(event.Listener):
 
 
 event.register("numba:compile", CompileNotice())
+
+
+def in_cache(dispatcher) -> bool:
+    """Whether calling ``dispatcher`` would run compiled code without compiling it first.
+
+    True once it has compiled (or loaded) code in this process, or when
+    numba's cache holds code of it for this computer (numba's own index
+    file: the source's stamp, the CPU and the function's bytecode all
+    match), or with numba's compiler switched off; False for a function
+    that numba does not cache.
+    """
+    overloads = getattr(dispatcher, "overloads", None)
+    if overloads is None or overloads:   # None: NUMBA_DISABLE_JIT=1 made it a plain function, nothing to compile
+        return True
+    cache = getattr(dispatcher, "_cache", None)
+    index = getattr(cache, "_cache_file", None)
+    if index is None:
+        return False
+    try:
+        _, machine, code = cache._index_key(None, dispatcher.targetctx.codegen())
+        return any(key[1:] == (machine, code) for key in index._load_index())
+    except Exception:   # an unreadable or foreign index: numba would compile
+        return False
+
+
+def cache_folder(dispatcher) -> Path | None:
+    """The folder numba caches ``dispatcher`` in, or None when it is not cached."""
+    index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    return None if index is None else Path(index._cache_path)
+
+
+class CompileLock:
+    """A file in numba's cache folder that names the process compiling the loops into it.
+
+    One background compile per cache, however many notebooks start cold at
+    once: ``python -m twolink_lib compile --background`` takes the lock or,
+    when a live process holds it, leaves the work to that one. A lock whose
+    process has died (a killed kernel) is taken over.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     lock = CompileLock(folder)
+    ...     first, second = lock.take(), CompileLock(folder).take()
+    ...     holder = lock.holder()
+    ...     lock.release()
+    ...     print(first, second, holder == os.getpid(), lock.holder())
+    True False True None
+    """
+
+    NAME = "twolink-compile.lock"
+
+    def __init__(self, folder):
+        self.path = Path(folder) / self.NAME
+
+    def holder(self) -> int | None:
+        """The live process that holds the lock, or None."""
+        try:
+            pid = int(self.path.read_text().strip() or 0)
+        except (OSError, ValueError):
+            return None
+        return pid if pid > 0 and _alive(pid) else None
+
+    def take(self) -> bool:
+        """Take the lock for this process; False when a live process holds it."""
+        for _ in range(2):
+            try:
+                descriptor = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                if self.holder() is not None:
+                    return False
+                try:   # its process died without releasing it
+                    self.path.unlink()
+                except FileNotFoundError:
+                    pass
+                continue
+            except OSError:   # a folder numba can read but this process cannot write
+                return False
+            with os.fdopen(descriptor, "w") as handle:
+                handle.write(str(os.getpid()))
+            return True
+        return False
+
+    def release(self) -> None:
+        """Drop the lock if this process holds it."""
+        if self.holder() == os.getpid():
+            self.path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):   # another user's process, or a system without signal 0
+        return True
+    return True
+
+
+class _Background:
+    """This process's view of the background compile: the child it started, if any, and the lock."""
+
+    def __init__(self):
+        self.process = None
+        self.started = 0.0
+        self.folder = None
+        self._lock = threading.Lock()
+
+    def start(self, folder: Path) -> None:
+        """Start ``python -m twolink_lib compile --background`` once per process (it quits if another runs)."""
+        with self._lock:
+            if self.folder is not None:
+                return
+            self.folder, self.started = folder, time.monotonic()
+            if CompileLock(folder).holder() is None:
+                package_parent = str(Path(__file__).resolve().parent.parent)
+                environment = dict(os.environ, **{PYTHON_START_SWITCH: "0", NOTICE_SWITCH: "0"})
+                environment["PYTHONPATH"] = os.pathsep.join(filter(None, [package_parent,
+                                                                          os.environ.get("PYTHONPATH")]))
+                try:
+                    self.process = subprocess.Popen(
+                        [sys.executable, "-m", __name__.split(".")[0], "compile", "--background"],
+                        env=environment, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                        stderr=subprocess.DEVNULL, start_new_session=True)
+                except OSError:   # no way to start a process here: the call compiles itself
+                    return
+            if os.environ.get(NOTICE_SWITCH) != "0":
+                sys.stdout.write(PYTHON_START_NOTICE)
+                sys.stdout.flush()
+
+    def running(self) -> bool:
+        """Whether a compile into the cache is still going on: the child this process started, or another's."""
+        if self.folder is None:
+            return False
+        if self.process is not None and self.process.poll() is None:
+            return True
+        return CompileLock(self.folder).holder() is not None
+
+    def wait(self, dispatchers) -> None:
+        """Wait (with :data:`WAIT_NOTICE`) until the compile ends and has cached ``dispatchers``, or WAIT_LIMIT."""
+        shown = os.environ.get(NOTICE_SWITCH) != "0"
+        if shown:
+            sys.stdout.write(WAIT_NOTICE)
+            sys.stdout.flush()
+        started = time.monotonic()
+        while self.running() and not all(in_cache(d) for d in dispatchers) \
+                and time.monotonic() - started < WAIT_LIMIT:
+            time.sleep(0.1)
+        if shown:
+            sys.stdout.write(f" done in {time.monotonic() - started:.0f} s\n")
+            sys.stdout.flush()
+
+
+_BACKGROUND = _Background()
+
+
+def use_compiled(dispatchers, size: float) -> bool:
+    """Whether a call should run the compiled ``dispatchers`` (True) or their loops as plain Python (False).
+
+    True when all of them are compiled or cached (:func:`in_cache`), when
+    :data:`PYTHON_START_SWITCH` is 0, or when they are not cached at all
+    (nothing could fill a cache: the call compiles, with its notice).
+    Otherwise the background compile is started (once per process) and a
+    call of ``size`` (gain sets x samples x cost per sample) up to
+    :data:`PYTHON_START_LIMIT` runs as Python, False; a larger one waits
+    for the compile and then loads it, True. When the background compile
+    has ended without caching them (it failed), the call compiles itself.
+    """
+    if all(in_cache(d) for d in dispatchers) or os.environ.get(PYTHON_START_SWITCH) == "0":
+        return True
+    folder = cache_folder(dispatchers[0])
+    if folder is None:
+        return True
+    _BACKGROUND.start(folder)
+    if not _BACKGROUND.running():
+        return True
+    if size <= PYTHON_START_LIMIT:
+        return False
+    _BACKGROUND.wait(dispatchers)
+    return True

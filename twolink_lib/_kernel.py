@@ -68,9 +68,10 @@ from ._integrator import (
     start_lane,
 )
 from ._jit import compiled as _compiled
+from ._jit import use_compiled
 from .controllers import feedforward, mode_code, mode_torque, pid_limits
 from .dynamics import MAX_ANGLE, MAX_SPEED, gravity_vector
-from .joint import joint_coefficients, joint_torque_limits, quantise
+from .joint import _clipped_torque_limits, _nearest_count, joint_coefficients
 from .pid import pid_update
 from .steps import DEFAULT_TOLERANCE
 from .trajectory import reference_samples, sampled_reference
@@ -257,6 +258,11 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     histories = (np.empty((count, n, 4)), np.zeros((count, n, 2)), np.empty(count, dtype=np.int64),
                  np.empty(count, dtype=np.int64))
     steps, gains = (int(substeps), float(tolerance)), (kp, ki, kd)
+    entry = (_closed_loop_single if count == 1 else _closed_loop_group,)
+    if not use_compiled(entry, count * n * _python_cost(substeps)):
+        if _ran_in_python(args, steps, gains, histories):
+            return histories
+        use_compiled(entry, math.inf)   # Python stopped where compiled code goes on: wait for the compile
     if count == 1:   # one lane: a vector of eight would cost twice a single lane's work
         _closed_loop_single(args, steps, gains, histories)
         return histories
@@ -264,6 +270,36 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     with ThreadPoolExecutor(max_workers=get_num_threads()) as pool:   # one thread per core numba may use
         list(pool.map(lambda group: _closed_loop_group(args, steps, gains, histories, group, groups), range(groups)))
     return histories
+
+
+def _python_cost(substeps: int) -> float:
+    """The cost of one sample of one set as Python, relative to the error-controlled steps of the paper's run."""
+    return 1.0 if substeps == ADAPTIVE else max(1.0, substeps / RK4_SUBSTEPS_PER_STEP)
+
+
+#: RK4 substeps that cost about what one sample of error-controlled steps costs in the paper's run.
+RK4_SUBSTEPS_PER_STEP = 2
+
+
+def _ran_in_python(args: KernelArgs, steps, gains, histories) -> bool:
+    """The compiled loop's own code run as Python, every set in a lane of its own; whether it got to the end.
+
+    The same arithmetic in the same order, so the same bits as compiled code
+    (``tests/test_cold_start.py`` holds that), and with every set in one
+    round of lanes, Python's overhead per round is shared. (The loop calls
+    the laws without their argument checks, such as
+    ``joint._nearest_count``: compiled code compiles those anyway, and
+    Python must not check every sample.) False when
+    Python raised where numba's arithmetic gives inf or NaN (a run blowing
+    up): ``histories`` are then reset for the compiled loop.
+    """
+    try:
+        with np.errstate(all="ignore"):   # numba's error model: no warnings from the loop
+            _closed_loop.py_func(args, steps, gains, histories, gains[0].shape[0])
+    except (ArithmeticError, ValueError):
+        histories[1][:] = 0.0   # the loop takes tau zeros on entry
+        return False
+    return True
 
 
 # The controller's memory of one lane, per joint: rows of a (5, 2) array, what the last sample left (the
@@ -277,7 +313,7 @@ def _measure(noise, resolution, k, q1, q2):
     if noise.shape[0] > 0:
         q1, q2 = q1 + noise[k, 0], q2 + noise[k, 1]
     if resolution > 0.0:
-        q1, q2 = quantise(q1, resolution), quantise(q2, resolution)
+        q1, q2 = _nearest_count(q1, resolution), _nearest_count(q2, resolution)
     return q1, q2
 
 
@@ -288,8 +324,8 @@ def _torque_limits(joint, rates):
     if not joint.has_motor:
         return (-limit, -limit), (limit, limit)
     (a1, b1, c1), (a2, b2, c2) = joint.motor
-    low1, high1 = joint_torque_limits(a1, b1, c1, rates[0], limit)
-    low2, high2 = joint_torque_limits(a2, b2, c2, rates[1], limit)
+    low1, high1 = _clipped_torque_limits(a1, b1, c1, rates[0], limit)
+    low2, high2 = _clipped_torque_limits(a2, b2, c2, rates[1], limit)
     return (low1, low2), (high1, high2)
 
 

@@ -21,6 +21,8 @@ leaves no CSV behind.
 ``python -m twolink_lib compile`` compiles the simulation loops (or loads
 them from numba's cache) and says how long that took: an image builder (Binder's
 ``postBuild``, a JupyterHub image) runs it so that no student waits for it.
+With ``--background`` it is what a notebook's first run starts when the
+cache is empty: a low-priority process, one per cache (``_jit.CompileLock``).
 
 Example::
 
@@ -44,6 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _kernel
+from ._jit import PYTHON_START_SWITCH, CompileLock, cache_folder
 from .closed_loop import ENGINES, SimulationError, SimulationResult, simulate
 from .kinematics import UnreachableTargetError
 from .scenario import paper_scenario
@@ -76,7 +80,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="fast (compiled, error-controlled steps; default) or reference (solve_ivp per interval)")
     run.add_argument("--plot", type=Path, metavar="FILE.png",
                      help="also save the paper's three figures as an image")
-    commands.add_parser("compile", help="compile the simulation loops into numba's cache (for image builders)")
+    build = commands.add_parser("compile", help="compile the simulation loops into numba's cache (for image builders)")
+    build.add_argument("--background", action="store_true",
+                       help="as a low-priority process that leaves the work to another compile already running "
+                            "(what a notebook's first run starts)")
     return parser
 
 
@@ -94,6 +101,25 @@ def compile_loops() -> float:
     simulate(scenario)
     simulate_batch(scenario, [scenario.kp, scenario.kp], [scenario.ki, scenario.ki], [scenario.kd, scenario.kd])
     return time.perf_counter() - start
+
+
+def _compile_command(background: bool) -> int:
+    """``compile``: fill numba's cache, in the foreground or, with ``background``, as a notebook's helper."""
+    os.environ[PYTHON_START_SWITCH] = "0"   # this process is the compile: it must not start another
+    if not background:
+        print(f"the simulation loops are compiled and cached ({compile_loops():.1f} s)")
+        return 0
+    folder = cache_folder(_kernel._closed_loop_single)
+    lock = CompileLock(folder) if folder is not None else None
+    if lock is None or not lock.take():
+        return 0   # nothing to cache into, or another process is compiling already
+    try:
+        with contextlib.suppress(OSError, AttributeError):
+            os.nice(10)   # the student's own run comes first
+        compile_loops()
+    finally:
+        lock.release()
+    return 0
 
 
 def _rows(result: SimulationResult) -> np.ndarray:
@@ -251,8 +277,7 @@ def main(argv: list[str] | None = None) -> int:
     arguments = _parser().parse_args(argv)
     prog = "python -m twolink_lib"
     if arguments.command == "compile":
-        print(f"the simulation loops are compiled and cached ({compile_loops():.1f} s)")
-        return 0
+        return _compile_command(arguments.background)
     targets = {option: getattr(arguments, option) for option in ("csv", "plot") if getattr(arguments, option)}
     for option, path in targets.items():
         problem = _path_problem(option, path)

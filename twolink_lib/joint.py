@@ -35,6 +35,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba.extending import register_jitable
 
 from ._validation import (
     check_derived,
@@ -280,6 +281,7 @@ def actuator_pair(label: str, value) -> tuple[Actuator, Actuator] | None:
 
 # --- the sensor: an encoder with noise --------------------------------------------------------
 
+@register_jitable
 def _nearest_count(angle, resolution):
     """:func:`quantise`'s arithmetic, without its checks (compiled loops call this)."""
     if resolution > 0.0:
@@ -490,6 +492,7 @@ def loaded_acceleration(q1, q2, dq1, dq2, tau1, tau2, c):
 _FLOATS = (float, np.float64)
 
 
+@register_jitable
 def _clipped_torque_limits(torque_per_volt, voltage_limit, back_emf_gain, speed, limit):
     """:func:`joint_torque_limits`' arithmetic, without its checks (compiled loops call this)."""
     emf = back_emf_gain * speed

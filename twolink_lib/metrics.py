@@ -31,7 +31,7 @@ from functools import cached_property
 import numpy as np
 from numba import prange
 
-from ._jit import compiled
+from ._jit import compiled, use_compiled
 from ._validation import instance, positive_number, real_array, real_number
 from .scenario import Scenario
 
@@ -323,7 +323,10 @@ def stack_metrics(scenario, t, states, tau, q_des, xe_d, ye_d) -> RunMetrics:
     t, states, tau, q_des, xe_d, ye_d = _checked_histories(t, states, tau, q_des, xe_d, ye_d)
     circle = np.flatnonzero(circle_phase(t, scenario.path.circle_start))
     at_limit = scenario.torque_limit * (1 - 1e-12)   # at_torque_limit's threshold
-    rows = _stack_metrics(states, tau, q_des, circle, xe_d, ye_d, scenario.arm.L1, scenario.arm.L2, at_limit)
+    # Cold, a few runs' metrics take plain Python (no compile to wait for): the same arithmetic.
+    metrics = _stack_metrics if use_compiled((_stack_metrics,), states.shape[0] * t.size) else _stack_metrics.py_func
+    with np.errstate(all="ignore"):
+        rows = metrics(states, tau, q_des, circle, xe_d, ye_d, scenario.arm.L1, scenario.arm.L2, at_limit)
     return RunMetrics(**{name: rows[row] for row, name in enumerate(METRICS)})
 
 
