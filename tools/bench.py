@@ -22,8 +22,10 @@ laptop and a fast server:
 (d) the cold start (issue 25): in a fresh process with an empty numba cache,
     the first ``simulate(paper_scenario())`` after the import, goal at most
     3x (a)'s paper-style loop of this same run, and the first
-    ``simulate_batch`` of ten gain sets, goal at most 5x; the import and a
-    warm second call printed for scale.
+    ``simulate_batch`` of ten gain sets, goal at most 5x (both run the loop
+    as Python while the library compiles it in a background process); the
+    import, a second call, when the background compile had cached the
+    loops, and a call after that printed for scale.
 
 It prints PASS or FAIL against each goal and exits with status 1 if any fails.
 
@@ -395,6 +397,7 @@ COLD_RUN = """
 import sys, time
 start = time.perf_counter()
 import twolink_lib as tl
+from twolink_lib import _jit
 scenario = tl.paper_scenario()
 imported = time.perf_counter()
 if sys.argv[1] == "simulate":
@@ -405,13 +408,21 @@ else:
 run()
 first = time.perf_counter()
 run()
-print(imported - start, first - imported, time.perf_counter() - first)
+second = time.perf_counter()
+while _jit._BACKGROUND.running():
+    time.sleep(0.1)
+ready = time.perf_counter()
+run()   # loads the compiled loops from the cache
+run()
+compiled = time.perf_counter()
+run()
+print(imported - start, first - imported, second - first, ready - imported, time.perf_counter() - compiled)
 """
 
 
-def cold_times(what: str) -> tuple[float, float, float]:
-    """(import, first call, second call) in s of ``what`` ("simulate" or "batch"), in a fresh process whose
-    numba cache starts empty."""
+def cold_times(what: str) -> tuple[float, ...]:
+    """(import, first call, second call, the background compile's end after the import, a compiled call) in s
+    of ``what`` ("simulate" or "batch"), in a fresh process whose numba cache starts empty."""
     with tempfile.TemporaryDirectory() as cache:
         environment = {**os.environ, "NUMBA_CACHE_DIR": cache, "TWOLINK_COMPILE_NOTICE": "0"}
         output = subprocess.run([sys.executable, "-c", COLD_RUN, what], env=environment, check=True,
@@ -424,11 +435,12 @@ def bench_cold_start(paper_time: float) -> None:
           f"{1e3 * paper_time:.0f} ms")
     for what, label, goal in (("simulate", "first simulate()             ", GOAL_COLD_SIMULATE),
                               ("batch", "first simulate_batch, 10 sets", GOAL_COLD_BATCH)):
-        imported, first, second = cold_times(what)
+        imported, first, second, ready, warm = cold_times(what)
         ratio = first / paper_time
         print(f"    {label} {first:6.1f} s = {ratio:5.1f} paper-style loops (goal <= {goal:.0f})  "
-              f"{verdict('cold ' + what, ratio <= goal)};  import {imported:.1f} s, second call "
-              f"{1e3 * second:.1f} ms")
+              f"{verdict('cold ' + what, ratio <= goal)}")
+        print(f"        import {imported:.1f} s, second call {second:.2f} s; loops compiled in the background "
+              f"{ready:.0f} s after the import, then a call takes {1e3 * warm:.1f} ms")
 
 
 TIMING_SERVER = """
