@@ -142,6 +142,50 @@ def test_the_switch_turns_the_python_start_off(monkeypatch):
     assert _jit.use_compiled((_kernel._closed_loop_single,), 1)
 
 
+class FakeBackground:
+    """The background compile, running, without a process: what use_compiled asks of it."""
+
+    def __init__(self):
+        self.waited = []
+
+    def start(self, folder):
+        pass
+
+    def running(self):
+        return True
+
+    def wait(self, dispatchers):
+        self.waited.append(dispatchers)
+
+
+@pytest.fixture
+def cold(monkeypatch):
+    """use_compiled as on a machine whose cache is empty and whose background compile is running."""
+    background = FakeBackground()
+    monkeypatch.setattr(_jit, "in_cache", lambda dispatcher: False)
+    monkeypatch.setattr(_jit, "_BACKGROUND", background)
+    monkeypatch.delenv(_jit.PYTHON_START_SWITCH, raising=False)
+    return background
+
+
+def test_a_small_cold_call_runs_as_python_and_a_large_one_waits(cold):
+    entry = (_kernel._closed_loop_single,)
+    assert not _jit.use_compiled(entry, _jit.PYTHON_START_LIMIT) and cold.waited == []
+    assert _jit.use_compiled(entry, _jit.PYTHON_START_LIMIT + 1) and cold.waited == [entry]
+
+
+def test_a_traced_or_profiled_cold_call_waits_for_the_compiled_loop(cold):
+    """A check watching a student's answer profiles it: the loop as Python would show it calls never made."""
+    entry = (_kernel._closed_loop_single,)
+    previous = sys.getprofile()
+    sys.setprofile(lambda frame, event, arg: None)
+    try:
+        compiled = _jit.use_compiled(entry, 1)
+    finally:
+        sys.setprofile(previous)
+    assert compiled and cold.waited == [entry]
+
+
 def test_one_background_compile_per_cache(tmp_path):
     first, second = _jit.CompileLock(tmp_path), _jit.CompileLock(tmp_path)
     assert first.take() and not second.take()

@@ -15,6 +15,7 @@ cache in another process; a large call waits for that compile.
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -310,11 +311,16 @@ def use_compiled(dispatchers, size: float) -> bool:
     Otherwise the background compile is started (once per process) and a
     call of ``size`` (gain sets x samples x cost per sample) up to
     :data:`PYTHON_START_LIMIT` runs as Python, False; a larger one waits
-    for the compile and then loads it, True. When the background compile
-    has ended without caching them (it failed), the call compiles itself.
+    for the compile and then loads it, True; so does a call in a thread
+    with a trace or profile hook. When the background compile has ended
+    without caching them (it failed), the call compiles itself.
     """
     if all(in_cache(d) for d in dispatchers) or os.environ.get(PYTHON_START_SWITCH) == "0":
         return True
+    if sys.gettrace() is not None or sys.getprofile() is not None:
+        # A debugger, a coverage tool or a check watching a student's answer: its hook would see every call
+        # of the loop as Python (calls of the library's laws that the answer never made) and slow it manyfold.
+        size = math.inf
     folder = cache_folder(dispatchers[0])
     if folder is None:
         return True
