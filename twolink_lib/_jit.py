@@ -203,9 +203,11 @@ class CompileLock:
         """The live process that holds the lock, or None."""
         try:
             pid = int(self.path.read_text().strip() or 0)
+            age = time.time() - self.path.stat().st_mtime
         except (OSError, ValueError):
             return None
-        return pid if pid > 0 and _alive(pid) else None
+        # A lock older than any compile is stale whatever its pid says (the pid may be another process's now).
+        return pid if pid > 0 and age < WAIT_LIMIT and _alive(pid) else None
 
     def take(self) -> bool:
         """Take the lock for this process; False when a live process holds it."""
@@ -235,6 +237,8 @@ class CompileLock:
 
 def _alive(pid: int) -> bool:
     if pid == os.getpid():
+        return True
+    if os.name == "nt":   # signal 0 would end the process there: a holder is presumed alive
         return True
     try:
         os.kill(pid, 0)
