@@ -2,7 +2,11 @@
 
 The callables are enumerated from the modules' ``__all__`` (functions,
 classes and the classes' public methods), so a new one is covered as soon as
-it is exported. Each call starts from a valid one, built from the
+it is exported. A NamedTuple (``pid.PIDGains`` and its kin) is a record that
+holds what it is given, not a callable to try: the functions that take one
+check each field, so each field of a parameter whose valid value is a
+NamedTuple is a case of its own (``pid_update``'s ``gains.kp``), the
+hostile value put in that field. Each call starts from a valid one, built from the
 parameter's default or from :data:`VALID` by the parameter's name (a new
 parameter without either fails :func:`test_every_parameter_has_a_valid_value`),
 and hypothesis replaces one argument with a hostile value: NaN, infinities,
@@ -36,7 +40,7 @@ from twolink_lib import PAPER_ARM, linear, trajectory
 from twolink_lib import joint as joint_module
 from twolink_lib import pid as pid_module
 from twolink_lib.joint import Actuator, joint_coefficients
-from twolink_lib.pid import PIDOptions
+from twolink_lib.pid import PIDGains, PIDLaw, PIDLimits, PIDMemory, PIDOptions
 from twolink_lib.trajectory import PAPER_PATH
 
 MODULES = (linear, joint_module, trajectory, pid_module)
@@ -53,22 +57,25 @@ VALID = {
     "angle": 0.1, "resolution": 2 * math.pi / 1024, "c": joint_coefficients(PAPER_ARM),
     "q1": 0.3, "q2": 0.5, "dq1": 0.1, "dq2": -0.2, "tau1": 1.0, "tau2": 0.5,
     "torque_per_volt": 0.25, "voltage_limit": 24.0, "back_emf_gain": 0.66, "speed": 5.0, "limit": 10.0,
-    "label": "actuator", "value": Actuator(), "error": 0.1, "measured": 0.02, "integral": 0.01,
-    "previous_error": 0.05, "previous_measured": 0.0, "previous_derivative": 1.0, "u_min": -10.0, "u_max": 10.0,
-    "anti_windup_code": 2, "on_measurement": False, "filter_coefficient": 0.5, "tracking_gain": 100.0,
+    "label": "actuator", "value": Actuator(), "error": 0.1, "measured": 0.02, "tracking_gain": 100.0,
+    "memory": PIDMemory(integral=0.01, previous_error=0.05, previous_measured=0.0, previous_derivative=1.0),
+    "gains": PIDGains(kp=20.0, ki=40.0, kd=2.0),
+    "law": PIDLaw(anti_windup=2, on_measurement=False, filter_coefficient=0.5, tracking_gain=100.0, p_weight=1.0,
+                  d_weight=1.0),
     "setpoint": (0.1, 0.1), "torque": (1.0, 0.5), "limits": ((-10.0, -8.0), (10.0, 8.0)),
 }
 #: Where one callable needs another valid value than the name's usual one.
 OVERRIDES = {
     ("pid_controller", "kp"): 20.0, ("pid_controller", "ki"): 40.0, ("pid_controller", "kd"): 2.0,
-    ("pid_update", "kp"): 20.0, ("pid_update", "ki"): 40.0, ("pid_update", "kd"): 2.0,
+    ("pid_update", "limits"): PIDLimits(u_min=-10.0, u_max=10.0),
     ("PID.step", "measured"): (0.0, 0.02),
 }
 #: Other words that name an argument in a message, besides the parameter's name.
 NAMED_AS = {("actuator_pair", "value"): (VALID["label"],),
             # the constant profile's stretched start has no joint rate: the message names the profile to use
             ("joint_reference_rates", "path"): ("profile",)}
-#: Arguments in which infinity means "no limit": an infinite result is fine when they are infinite.
+#: Arguments (or a group's fields) in which infinity means "no limit": an infinite result is fine when they are
+#: infinite.
 INFINITY_MEANS_NONE = {"voltage_limit", "limit", "u_min", "u_max", "tracking_gain"}
 #: Documented results that are not finite: stability_limit's inf (stable for every value tried)
 #: and nan (unstable for every value, 0 included).
@@ -79,13 +86,18 @@ class Metres(float):
     """A float subclass, as a units library might hand in."""
 
 
+def is_record(item) -> bool:
+    """Whether ``item`` is a NamedTuple class: a record of what it is given, checked by the functions that take it."""
+    return inspect.isclass(item) and issubclass(item, tuple) and hasattr(item, "_fields")
+
+
 def public_callables():
     """``(name, build, parameters)`` for every exported function, class and public method, each once."""
     seen = set()
     for module in MODULES:
         for name in module.__all__:
             item = getattr(module, name)
-            if id(item) in seen or not callable(item):
+            if id(item) in seen or not callable(item) or is_record(item):
                 continue
             seen.add(id(item))
             if inspect.isclass(item):
@@ -174,7 +186,23 @@ def not_finite_parts(value, allow_inf=False, depth=0):
     return []
 
 
-def assert_typed_error_or_finite(name, parameter, arguments):
+def hostile_arguments(name, parameter, value):
+    """``name``'s valid arguments with ``parameter`` set to ``value``: a field (``gains.kp``) inside its NamedTuple."""
+    arguments = valid_arguments(name)
+    group, _, field = parameter.partition(".")
+    arguments[group] = arguments[group]._replace(**{field: value}) if field else value
+    return arguments
+
+
+def valid_part(name, parameter):
+    """The valid value of ``parameter`` of ``name``, or of the field ``group.field``."""
+    group, _, field = parameter.partition(".")
+    value = valid_arguments(name)[group]
+    return getattr(value, field) if field else value
+
+
+def assert_typed_error_or_finite(name, parameter, value):
+    arguments = hostile_arguments(name, parameter, value)
     try:
         result = bounded(call, name, arguments)
     except (ValueError, TypeError) as error:
@@ -182,13 +210,13 @@ def assert_typed_error_or_finite(name, parameter, arguments):
         assert type(error).__module__ in ("builtins", "twolink_lib.kinematics"), f"{name}: {error!r}"
         named = (parameter, *NAMED_AS.get((name, parameter), ()))
         assert any(re.search(rf"(?<![A-Za-z0-9_]){re.escape(word)}(?![A-Za-z0-9_])", str(error)) for word in named), (
-            f"{name}({parameter}={arguments[parameter]!r}): the message does not name {parameter!r}: {error}")
+            f"{name}({parameter}={value!r}): the message does not name {parameter!r}: {error}")
         return
     if name in NOT_FINITE_BY_DESIGN and isinstance(result, float) and not math.isfinite(result):
         return
-    allow_inf = parameter in INFINITY_MEANS_NONE
+    allow_inf = parameter.rpartition(".")[2] in INFINITY_MEANS_NONE
     bad = not_finite_parts(result, allow_inf=allow_inf)
-    assert not bad, f"{name}({parameter}={arguments[parameter]!r}) returned a non-finite result: {bad[:3]}"
+    assert not bad, f"{name}({parameter}={value!r}) returned a non-finite result: {bad[:3]}"
 
 
 # --- the hostile values -----------------------------------------------------------------------
@@ -247,6 +275,8 @@ def hostile(valid):
 
 
 CASES = [(name, p.name) for name in CALLABLES for p in parameters(name)]
+CASES += [(name, f"{p.name}.{field}") for name in CALLABLES for p in parameters(name)
+          if is_record(type(valid_value(name, p))) for field in valid_value(name, p)._fields]
 
 
 # --- the tests ----------------------------------------------------------------------------------
@@ -256,8 +286,11 @@ def test_every_public_callable_is_covered():
     covered = {name.split(".")[0] for name in CALLABLES}
     for module in MODULES:
         for name in module.__all__:
-            if callable(getattr(module, name)):
-                assert name in covered or any(getattr(module, name) is function for _, function in CALLABLES.values())
+            item = getattr(module, name)
+            if is_record(item):   # taken by a callable, whose cases then reach each of its fields
+                assert any(type(valid_part(n, p)) is item for n, p in CASES if "." not in p), name
+            elif callable(item):
+                assert name in covered or any(item is function for _, function in CALLABLES.values())
     assert len(CASES) > 100
 
 
@@ -273,9 +306,7 @@ def test_every_parameter_has_a_valid_value(name):
 def test_every_listed_hostile_value_gets_a_typed_error_or_a_finite_result(name, parameter):
     """Each of the listed values in turn (every kind, in every argument), then those that hypothesis generates."""
     for value in HOSTILE_NUMBERS + HOSTILE_OBJECTS:
-        arguments = valid_arguments(name)
-        arguments[parameter] = value
-        assert_typed_error_or_finite(name, parameter, arguments)
+        assert_typed_error_or_finite(name, parameter, value)
 
 
 @settings(max_examples=15, derandomize=True, database=None, deadline=None,
@@ -283,6 +314,4 @@ def test_every_listed_hostile_value_gets_a_typed_error_or_a_finite_result(name, 
 @given(data=st.data())
 @pytest.mark.parametrize("name, parameter", CASES, ids=[f"{n}-{p}" for n, p in CASES])
 def test_a_generated_hostile_argument_gets_a_typed_error_or_a_finite_result(name, parameter, data):
-    arguments = valid_arguments(name)
-    arguments[parameter] = data.draw(hostile(arguments[parameter]), label=parameter)
-    assert_typed_error_or_finite(name, parameter, arguments)
+    assert_typed_error_or_finite(name, parameter, data.draw(hostile(valid_part(name, parameter)), label=parameter))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from twolink_lib import PID, PIDOptions
+from twolink_lib.pid import PIDGains, PIDLaw, PIDLimits, PIDMemory, pid_update
 
 
 def paper_pid(**kwargs):
@@ -101,7 +102,7 @@ def test_options_validation():
         PIDOptions(derivative="setpoint")
     with pytest.raises(ValueError, match="tracking_gain"):
         PIDOptions(tracking_gain=0.0)
-    assert np.isclose(PIDOptions(derivative_filter=0.01).codes(0.01)[2], 0.5)
+    assert np.isclose(PIDOptions(derivative_filter=0.01).codes(0.01).filter_coefficient, 0.5)
 
 
 def test_back_calculation_survives_a_vanishing_integral_gain():
@@ -155,13 +156,52 @@ def test_new_options_validation():
         PIDOptions(bumpless_start="yes")
 
 
+#: One sample's arguments of pid_update: every group's field away from its default, back-calculation on.
+SAMPLE = (0.1, 0.02, PIDMemory(0.01, 0.05, 0.0, 1.0), PIDGains(20.0, 40.0, 2.0), 0.01, PIDLimits(-10.0, 10.0),
+          PIDLaw(anti_windup=2, on_measurement=False, filter_coefficient=0.5, tracking_gain=100.0, p_weight=0.7,
+                 d_weight=0.3))
+
+
 def test_the_compiled_loop_calls_the_unchecked_law_with_the_same_bits():
     from numba import njit
 
-    from twolink_lib.pid import pid_update
+    compiled = njit(lambda *arguments: pid_update(*arguments))
+    assert compiled(*SAMPLE) == pid_update(*SAMPLE)
+    # Plain tuples of the fields do as well as the NamedTuples, compiled and checked.
+    plain = tuple(tuple(a) if isinstance(a, tuple) else a for a in SAMPLE)
+    assert compiled(*plain) == pid_update(*plain) == pid_update(*SAMPLE)
+    with pytest.raises(ValueError, match="law.on_measurement = 1 is not allowed: it must be True or False"):
+        pid_update(*SAMPLE[:6], SAMPLE[6]._replace(on_measurement=1))
 
-    compiled = njit(lambda *numbers: pid_update(*numbers))
-    sample = (0.1, 0.02, 0.01, 0.05, 0.0, 1.0, 20.0, 40.0, 2.0, 0.01, -10.0, 10.0, 2, False, 0.5, 100.0, 0.7, 0.3)
-    assert compiled(*sample) == pid_update(*sample)
-    with pytest.raises(ValueError, match="on_measurement = 1 is not allowed: it must be True or False"):
-        pid_update(*sample[:13], 1, *sample[14:])
+
+def test_the_memory_returned_is_the_next_samples():
+    """Two samples through pid_update, the memory handed on, give PID.step's two outputs and state."""
+    options = PIDOptions(derivative="measurement", derivative_filter=0.02)
+    pid = PID(kp=[20], ki=[40], kd=[2], dt=0.01, limit=10, options=options)
+    memory = PIDMemory(previous_measured=0.1)   # as PID.step's first sample: no history of y yet
+    for setpoint, measured in ((0.3, 0.1), (0.3, 0.2)):
+        u, memory = pid_update(setpoint - measured, measured, memory, PIDGains(20, 40, 2), 0.01,
+                               PIDLimits(-10, 10), options.codes(0.01))
+        assert [u] == pid.step([setpoint], [measured]).tolist()
+    assert memory == PIDMemory(pid.integral[0], pid.previous_error[0], pid.previous_measured[0],
+                               pid.previous_derivative[0])
+
+
+@pytest.mark.parametrize("position, value, match", [
+    (2, (0.0, 0.0), r"memory = \(0.0, 0.0\) is not allowed: it must be a PIDMemory\(integral, previous_error, "
+                    r"previous_measured, previous_derivative\), or a tuple of those 4 numbers"),
+    (2, PIDMemory(integral=math.nan), r"memory.integral = nan is not allowed"),
+    (3, PIDGains(20.0, -1.0, 2.0), r"gains.ki = -1.0 is not allowed: it must be a finite gain >= 0"),
+    (3, {"kp": 20.0}, r"gains = \{'kp': 20.0\} is not allowed: it must be a PIDGains\(kp, ki, kd\)"),
+    (5, PIDLimits(10.0, -10.0), r"limits.u_min = 10.0 and limits.u_max = -10.0 are not allowed: u_min must be <= "
+                                r"u_max"),
+    (6, SAMPLE[6]._replace(filter_coefficient=1.0), r"law.filter_coefficient = 1.0 is not allowed: it must be a "
+                                                    r"finite number from 0 up to 1"),
+    (6, SAMPLE[6]._replace(anti_windup=3), r"law.anti_windup = 3 is not allowed: it must be a whole number from 0 "
+                                           r"to 2"),
+])
+def test_a_bad_group_or_field_is_named(position, value, match):
+    arguments = list(SAMPLE)
+    arguments[position] = value
+    with pytest.raises(ValueError, match=match):
+        pid_update(*arguments)

@@ -71,7 +71,7 @@ from ._jit import compiled as _compiled
 from .controllers import feedforward, mode_code, mode_torque, pid_limits
 from .dynamics import MAX_ANGLE, MAX_SPEED, gravity_vector
 from .joint import joint_coefficients, joint_torque_limits, quantise
-from .pid import pid_update
+from .pid import PIDGains, PIDLaw, PIDLimits, PIDMemory, pid_update
 from .steps import DEFAULT_TOLERANCE
 from .trajectory import reference_samples, sampled_reference
 
@@ -91,15 +91,10 @@ DIVERGED = 1
 GROUPS = 8
 
 class Law(NamedTuple):
-    """The controller's law but its gains: the sample time, ``PIDOptions.codes(dt)`` in order, its delay."""
+    """The controller's law but its gains: the sample time, the PID's options at it, its delay."""
 
     dt: float                      #: sample time, s (what the controller believes, jitter or not)
-    anti_windup: int
-    on_measurement: bool
-    filter_coefficient: float
-    tracking_gain: float
-    p_weight: float                #: setpoint weights b and c
-    d_weight: float
+    pid: PIDLaw                    #: PIDOptions.codes(dt): anti-windup, derivative, filter, setpoint weights
     delay: int                     #: Scenario.computation_delay: samples before a torque is applied, 0 or 1
 
 
@@ -150,13 +145,11 @@ def pack(scenario, q_des) -> KernelArgs:
     >>> from twolink_lib import joint_reference, paper_scenario
     >>> s = paper_scenario()
     >>> args = pack(s, joint_reference(s.path, s.times, s.arm))
-    >>> args.q_des.shape, args.kd, args.law.anti_windup, args.joint.has_motor, args.noise.shape
+    >>> args.q_des.shape, args.kd, args.law.pid.anti_windup, args.joint.has_motor, args.noise.shape
     ((1001, 2), array([2. , 0.1]), 0, False, (0, 2))
     >>> args.controller.code, args.feedforward.shape, args.law.delay, args.spans.shape
     (0, (0, 2), 0, (0,))
     """
-    anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight = \
-        scenario.pid.codes(scenario.dt)
     q_des = np.ascontiguousarray(q_des, dtype=float)
     if not q_des.flags.writeable:   # a read-only array is another type to numba: a second compile
         q_des = q_des.copy()
@@ -177,9 +170,7 @@ def pack(scenario, q_des) -> KernelArgs:
         q_des=q_des, noise=np.ascontiguousarray(noise), spans=spans, feedforward=feedforward(scenario, q_des),
         x0=np.asarray(scenario.initial_state, dtype=float), preload=preload,
         arm=_floats(joint_coefficients(scenario.arm, actuators)),
-        law=Law(dt=float(scenario.dt), anti_windup=int(anti_windup), on_measurement=bool(on_measurement),
-                filter_coefficient=float(filter_coefficient), tracking_gain=float(tracking_gain),
-                p_weight=float(p_weight), d_weight=float(d_weight), delay=int(scenario.computation_delay)),
+        law=Law(dt=float(scenario.dt), pid=scenario.pid.codes(scenario.dt), delay=int(scenario.computation_delay)),
         joint=Joint(torque_limit=float(scenario.torque_limit), motor=motor, has_motor=actuators is not None,
                     resolution=0.0 if sensor is None else float(sensor.resolution)),
         controller=Controller(code=mode_code(scenario.controller), model=_floats(joint_coefficients(model, actuators))),
@@ -296,11 +287,11 @@ def _torque_limits(joint, rates):
 @register_jitable(forceinline=True)
 def _pid(law, memory, lane, j, error, measured, kp, ki, kd, low, high):
     """Joint ``j``'s PID output for ``error`` within ``[low, high]``; updates the lane's ``memory``."""
-    u, memory[lane, _INTEGRAL, j], memory[lane, _DERIVATIVE, j] = pid_update(
-        error, measured, memory[lane, _INTEGRAL, j], memory[lane, _ERROR, j], memory[lane, _MEASURED, j],
-        memory[lane, _DERIVATIVE, j], kp, ki, kd, law.dt, low, high, law.anti_windup, law.on_measurement,
-        law.filter_coefficient, law.tracking_gain, law.p_weight, law.d_weight)
-    memory[lane, _ERROR, j], memory[lane, _MEASURED, j] = error, measured
+    remembered = PIDMemory(memory[lane, _INTEGRAL, j], memory[lane, _ERROR, j], memory[lane, _MEASURED, j],
+                           memory[lane, _DERIVATIVE, j])
+    u, after = pid_update(error, measured, remembered, PIDGains(kp, ki, kd), law.dt, PIDLimits(low, high), law.pid)
+    memory[lane, _INTEGRAL, j], memory[lane, _ERROR, j] = after.integral, after.previous_error
+    memory[lane, _MEASURED, j], memory[lane, _DERIVATIVE, j] = after.previous_measured, after.previous_derivative
     return u
 
 

@@ -2,9 +2,12 @@
 
 This module owns the control law. :func:`pid_update` is one sample of one
 joint's PID on plain numbers (the compiled simulation kernel calls it
-directly); :class:`PID` keeps the state of one such controller per joint and
-is what a loop you write yourself should use; :class:`PIDOptions` selects the
-variations beyond the paper.
+directly), which it takes in four small named groups: what the controller
+remembers (:class:`PIDMemory`), its gains (:class:`PIDGains`), the output's
+limits (:class:`PIDLimits`) and the options of its law as numbers
+(:class:`PIDLaw`); :class:`PID` keeps the state of one such controller per
+joint and is what a loop you write yourself should use; :class:`PIDOptions`
+selects the variations beyond the paper.
 
 The paper's controller, the default, at sample ``k`` with error
 ``e_k = r_k - y_k``:
@@ -24,12 +27,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from ._validation import checked_in_python, count, joint_gains, positive_number, real_array, real_number
+from ._validation import _shown, checked_in_python, count, joint_gains, positive_number, real_array, real_number
 
-__all__ = ["PIDOptions", "PID", "pid_update", "ANTI_WINDUP_MODES", "DERIVATIVE_MODES"]
+__all__ = ["PIDOptions", "PID", "pid_update", "PIDMemory", "PIDGains", "PIDLimits", "PIDLaw", "ANTI_WINDUP_MODES",
+           "DERIVATIVE_MODES"]
 
 #: ``"none"`` (the paper), ``"clamping"`` (conditional integration: the integral
 #: is frozen while the output is saturated and the error would push it further),
@@ -41,6 +46,104 @@ NO_ANTI_WINDUP, CLAMPING, BACK_CALCULATION = range(len(ANTI_WINDUP_MODES))
 #: ``"error"`` (the paper: differentiate r - y) or ``"measurement"``
 #: (differentiate -y only, so a jump in the reference gives no derivative kick).
 DERIVATIVE_MODES = ("error", "measurement")
+
+
+class PIDMemory(NamedTuple):
+    """What one joint's PID remembers from one sample to the next; all zero before the first.
+
+    Attributes
+    ----------
+    integral : float
+        ``E_{k-1}``, the integral of the error so far, rad s.
+    previous_error : float
+        ``e_{k-1}``, rad (0 before the first sample: the paper's first derivative is ``e_0 / dt``).
+    previous_measured : float
+        ``y_{k-1}``, rad, for the derivative on the measurement and the setpoint weights.
+    previous_derivative : float
+        ``D_{k-1}``, the (filtered) derivative term's input, rad/s.
+
+    Examples
+    --------
+    >>> PIDMemory()
+    PIDMemory(integral=0.0, previous_error=0.0, previous_measured=0.0, previous_derivative=0.0)
+    """
+
+    integral: float = 0.0
+    previous_error: float = 0.0
+    previous_measured: float = 0.0
+    previous_derivative: float = 0.0
+
+
+class PIDGains(NamedTuple):
+    """One joint's three gains, each finite and >= 0.
+
+    Attributes
+    ----------
+    kp : float
+        Proportional gain, N m/rad for a joint.
+    ki : float
+        Integral gain, N m/(rad s).
+    kd : float
+        Derivative gain, N m s/rad.
+
+    Examples
+    --------
+    >>> PIDGains(kp=20.0, ki=40.0, kd=2.0).ki
+    40.0
+    """
+
+    kp: float
+    ki: float
+    kd: float
+
+
+class PIDLimits(NamedTuple):
+    """The output's limits for one sample, ``u_min <= u_max``; infinite for none.
+
+    Attributes
+    ----------
+    u_min, u_max : float
+        The lowest and highest output, N m for a joint.
+
+    Examples
+    --------
+    >>> PIDLimits(-10.0, 10.0)
+    PIDLimits(u_min=-10.0, u_max=10.0)
+    """
+
+    u_min: float = -math.inf
+    u_max: float = math.inf
+
+
+class PIDLaw(NamedTuple):
+    """A :class:`PIDOptions` at one sample time, as the plain numbers the law uses: ``options.codes(dt)``.
+
+    Attributes
+    ----------
+    anti_windup : int
+        ``NO_ANTI_WINDUP``, ``CLAMPING`` or ``BACK_CALCULATION``: the mode's
+        index in :data:`ANTI_WINDUP_MODES`.
+    on_measurement : bool
+        Differentiate ``-y`` instead of ``e``.
+    filter_coefficient : float
+        ``a = Tf / (Tf + dt)`` of the derivative's low-pass, from 0 (none) up to 1.
+    tracking_gain : float
+        Back-calculation gain ``Kb``, 1/s, finite and > 0.
+    p_weight, d_weight : float
+        Setpoint weights ``b`` and ``c`` of the P and D terms (1 and 1: the error itself).
+
+    Examples
+    --------
+    >>> PIDOptions(anti_windup="clamping").codes(0.01).anti_windup == CLAMPING
+    True
+    """
+
+    anti_windup: int
+    on_measurement: bool
+    filter_coefficient: float
+    tracking_gain: float
+    p_weight: float
+    d_weight: float
 
 
 @dataclass(frozen=True)
@@ -120,27 +223,33 @@ class PIDOptions:
             raise ValueError(f"PIDOptions.tracking_gain = {self.tracking_gain!r} is not allowed: "
                              "it must be a finite number > 0 in 1/s, or None for 1/dt.")
 
-    def codes(self, dt: float) -> tuple[int, bool, float, float, float, float]:
-        """The options as plain numbers for :func:`pid_update`, in its order.
+    def codes(self, dt: float) -> PIDLaw:
+        """The options at the sample time ``dt`` (s) as plain numbers: the ``law`` of :func:`pid_update`.
 
-        Returns ``(anti_windup_code, on_measurement, filter_coefficient, tracking_gain,
-        p_weight, d_weight)``. (``bumpless_start`` is not a law of the sample
-        but a start state: see :meth:`PID.preload`.)
+        ``bumpless_start`` is not in it: it is not a law of the sample but a
+        start state (see :meth:`PID.preload`).
+
+        >>> PIDOptions(derivative_filter=0.01).codes(0.01)
+        PIDLaw(anti_windup=0, on_measurement=False, filter_coefficient=0.5, tracking_gain=100.0, p_weight=1.0, d_weight=1.0)
         """
         dt = positive_number("dt", dt, allowed="a sample time, a finite number > 0 in seconds")
         tf = self.derivative_filter
         if self.tracking_gain is None and not math.isfinite(1.0 / dt):
             raise ValueError(f"dt = {dt!r} is not allowed with tracking_gain=None: the tracking gain 1 / dt "
                              "overflows a float; give a longer sample time or a tracking gain.")
-        return (ANTI_WINDUP_MODES.index(self.anti_windup), self.derivative == "measurement",
-                tf / (tf + dt), 1.0 / dt if self.tracking_gain is None else self.tracking_gain,
-                self.p_weight, self.d_weight)
+        return PIDLaw(anti_windup=ANTI_WINDUP_MODES.index(self.anti_windup),
+                      on_measurement=self.derivative == "measurement", filter_coefficient=tf / (tf + dt),
+                      tracking_gain=1.0 / dt if self.tracking_gain is None else self.tracking_gain,
+                      p_weight=self.p_weight, d_weight=self.d_weight)
 
 
-def _pid_law(error, measured, integral, previous_error, previous_measured, previous_derivative,
-             kp, ki, kd, dt, u_min, u_max, anti_windup_code, on_measurement, filter_coefficient,
-             tracking_gain, p_weight=1.0, d_weight=1.0):
+def _pid_law(error, measured, memory, gains, dt, limits, law):
     """:func:`pid_update`'s arithmetic, without its checks (the compiled loops and :class:`PID` call this)."""
+    # By position, so that plain tuples of the fields serve as well as the NamedTuples, compiled or not.
+    integral, previous_error, previous_measured, previous_derivative = memory
+    kp, ki, kd = gains
+    u_min, u_max = limits
+    anti_windup, on_measurement, filter_coefficient, tracking_gain, p_weight, d_weight = law
     new_integral = integral + error * dt
     if on_measurement:
         raw = -(measured - previous_measured) / dt
@@ -152,127 +261,153 @@ def _pid_law(error, measured, integral, previous_error, previous_measured, previ
     proportional = error if p_weight == 1.0 else error + (p_weight - 1.0) * (error + measured)
     u = kp * proportional + ki * new_integral + kd * derivative
     clipped = min(max(u, u_min), u_max)
-    if anti_windup_code == CLAMPING and clipped != u and error * (u - clipped) > 0.0:
+    if anti_windup == CLAMPING and clipped != u and error * (u - clipped) > 0.0:
         # Integrating this sample would only drive the output further into the limit.
         new_integral = integral
         u = kp * proportional + ki * new_integral + kd * derivative
         clipped = min(max(u, u_min), u_max)
-    elif anti_windup_code == BACK_CALCULATION and ki > 0.0:
+    elif anti_windup == BACK_CALCULATION and ki > 0.0:
         excess = tracking_gain * dt * (clipped - u)
         # Dividing by a vanishing Ki (say 1e-311) would overflow the integral; its term is nil anyway.
         if abs(excess) < ki * 1e300:
             new_integral += excess / ki
-    return clipped, new_integral, derivative
+    return clipped, PIDMemory(new_integral, error, measured, derivative)
 
 
 @checked_in_python(_pid_law)
-def pid_update(error, measured, integral, previous_error, previous_measured, previous_derivative,
-               kp, ki, kd, dt, u_min, u_max, anti_windup_code, on_measurement, filter_coefficient,
-               tracking_gain, p_weight=1.0, d_weight=1.0):
-    """One sample of one joint's PID on plain floats.
+def pid_update(error, measured, memory, gains, dt, limits, law):
+    """One sample of one joint's PID on plain numbers: its output, and what it remembers for the next.
 
     Parameters
     ----------
     error : float
-        ``e_k = r_k - y_k``.
+        ``e_k = r_k - y_k``, rad.
     measured : float
-        ``y_k`` (used when the derivative is on the measurement).
-    integral, previous_error, previous_measured, previous_derivative : float
-        The controller's state after the previous sample.
-    kp, ki, kd : float
-        Gains (N m/rad, N m/(rad s), N m s/rad for a joint).
+        ``y_k``, rad (its change is the derivative on the measurement).
+    memory : PIDMemory
+        What the previous sample left; ``PIDMemory()`` before the first.
+    gains : PIDGains
+        ``(kp, ki, kd)``, each finite and >= 0.
     dt : float
-        Sample time in s.
-    u_min, u_max : float
-        Output limits (use ``-inf, inf`` for none).
-    anti_windup_code : int
-        ``NO_ANTI_WINDUP``, ``CLAMPING`` or ``BACK_CALCULATION``: the mode's
-        index in :data:`ANTI_WINDUP_MODES`.
-    on_measurement : bool
-        Differentiate ``-y`` instead of ``e``.
-    filter_coefficient : float
-        ``a`` of the derivative low-pass, 0 for none.
-    tracking_gain : float
-        Back-calculation gain in 1/s.
-    p_weight, d_weight : float
-        Setpoint weights ``b`` and ``c`` of the P and D terms (1 and 1: the
-        error itself, bit for bit). With ``r_k = e_k + y_k``, P acts on
-        ``b r_k - y_k = e_k + (b - 1) r_k`` and D differentiates
+        Sample time in s, > 0.
+    limits : PIDLimits
+        ``(u_min, u_max)``, the output's limits (``-inf, inf`` for none).
+    law : PIDLaw
+        The options as numbers, ``PIDOptions(...).codes(dt)``: anti-windup,
+        derivative mode and filter, setpoint weights ``b`` and ``c`` (1 and
+        1: the error itself, bit for bit). With ``r_k = e_k + y_k``, P acts
+        on ``b r_k - y_k = e_k + (b - 1) r_k`` and D differentiates
         ``c r_k - y_k``, whose change is ``c (e_k - e_{k-1}) + (c - 1)(y_k - y_{k-1})``.
 
-    Every number must be finite (the limits may be infinite), and the
-    results too: a ValueError names the argument that is not, or says
-    which result overflowed.
+    A tuple or list of a group's fields, in their order, does as well as
+    the NamedTuple. Every number must be finite (the limits may be
+    infinite), and the results too: a ValueError names the argument that is
+    not (a group's field as ``gains.kp``), or says which result overflowed.
 
     Returns
     -------
-    u, integral, derivative : float
-        The clipped output and the new integral and (filtered) derivative.
+    u : float
+        The clipped output.
+    memory : PIDMemory
+        For the next sample: the new integral, this sample's error and
+        measurement, and the new (filtered) derivative.
 
     Examples
     --------
     The paper's controller, first sample, error 0.1 rad:
 
-    >>> u, E, D = pid_update(0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 40.0, 2.0, 0.01,
-    ...                      -10.0, 10.0, 0, False, 0.0, 100.0)
-    >>> print(f"{u:.2f} {E:.4f} {D:.1f}")   # 20*0.1 + 40*0.001 + 2*10 = 22.04, clipped
+    >>> gains, limits, law = PIDGains(kp=20.0, ki=40.0, kd=2.0), PIDLimits(-10.0, 10.0), PIDOptions().codes(0.01)
+    >>> u, memory = pid_update(0.1, 0.0, PIDMemory(), gains, 0.01, limits, law)
+    >>> print(f"{u:.2f} {memory.integral:.4f} {memory.previous_derivative:.1f}")   # 20*0.1 + 40*0.001 + 2*10, clipped
     10.00 0.0010 10.0
 
-    Setpoint weights b = 0.5, c = 0 on the same sample: P acts on 0.5 * 0.1, and no kick.
+    The next sample, the same error: the integral grows and D is zero.
 
-    >>> u, E, D = pid_update(0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 40.0, 2.0, 0.01,
-    ...                      -10.0, 10.0, 0, False, 0.0, 100.0, 0.5, 0.0)
-    >>> print(f"{u:.2f} {E:.4f} {D:.1f}")   # 20*0.05 + 40*0.001 + 2*0 = 1.04
+    >>> u, memory = pid_update(0.1, 0.0, memory, gains, 0.01, limits, law)
+    >>> print(f"{u:.2f} {memory.integral:.4f} {memory.previous_derivative:.1f}")   # 20*0.1 + 40*0.002
+    2.08 0.0020 0.0
+
+    Setpoint weights b = 0.5, c = 0 on the first sample: P acts on 0.5 * 0.1, and no kick.
+
+    >>> weighted = PIDOptions(p_weight=0.5, d_weight=0.0).codes(0.01)
+    >>> u, memory = pid_update(0.1, 0.0, PIDMemory(), gains, 0.01, limits, weighted)
+    >>> print(f"{u:.2f} {memory.integral:.4f} {memory.previous_derivative:.1f}")   # 20*0.05 + 40*0.001 + 2*0 = 1.04
     1.04 0.0010 0.0
     """
-    numbers = _pid_numbers(error, measured, integral, previous_error, previous_measured, previous_derivative,
-                           kp, ki, kd, dt, u_min, u_max, anti_windup_code, on_measurement, filter_coefficient,
-                           tracking_gain, p_weight, d_weight)
-    return _finite_sample("pid_update", numbers, _pid_law(*numbers))
+    arguments = _checked_arguments(error, measured, memory, gains, dt, limits, law)
+    return _finite_sample("pid_update", arguments, _pid_law(*arguments))
 
 
-def _pid_numbers(*arguments):
-    """:func:`pid_update`'s arguments as plain numbers, or a ValueError naming the first that is not allowed."""
-    values = dict(zip(_PID_ARGUMENTS, arguments))
-    numbers = {name: real_number(name, values[name]) for name in _PID_ARGUMENTS[:6] + ("p_weight", "d_weight")}
-    for name in ("kp", "ki", "kd"):
-        numbers[name] = real_number(name, values[name], allowed="a finite gain >= 0")
-        if numbers[name] < 0:
-            raise ValueError(f"{name} = {values[name]!r} is not allowed: it must be a finite gain >= 0.")
-    numbers["dt"] = positive_number("dt", values["dt"], allowed="a sample time, a finite number > 0 in seconds")
-    numbers["tracking_gain"] = positive_number("tracking_gain", values["tracking_gain"],
-                                               allowed="a finite number > 0 in 1/s")
-    for name in ("u_min", "u_max"):
-        numbers[name] = real_number(name, values[name], allow_inf=True, allowed="a number in N m (+-inf for none)")
-    if not numbers["u_min"] <= numbers["u_max"]:
-        raise ValueError(f"u_min = {values['u_min']!r} and u_max = {values['u_max']!r} are not allowed: "
+def _checked_arguments(error, measured, memory, gains, dt, limits, law):
+    """:func:`pid_update`'s arguments as plain numbers and NamedTuples, or a ValueError naming the first not allowed."""
+    error, measured = real_number("error", error), real_number("measured", measured)
+    memory = PIDMemory(*(real_number(name, value) for name, value in _fields("memory", memory, PIDMemory)))
+    checked = []
+    for name, value in _fields("gains", gains, PIDGains):
+        checked.append(real_number(name, value, allowed="a finite gain >= 0"))
+        if checked[-1] < 0:
+            raise ValueError(f"{name} = {value!r} is not allowed: it must be a finite gain >= 0.")
+    gains = PIDGains(*checked)
+    dt = positive_number("dt", dt, allowed="a sample time, a finite number > 0 in seconds")
+    limits = _checked_limits(limits)
+    return error, measured, memory, gains, dt, limits, _checked_law(law)
+
+
+def _checked_limits(limits) -> PIDLimits:
+    """``limits`` as a PIDLimits of floats with ``u_min <= u_max``, or a ValueError naming the field."""
+    low, high = (real_number(name, value, allow_inf=True, allowed="a number in N m (+-inf for none)")
+                 for name, value in _fields("limits", limits, PIDLimits))
+    if not low <= high:
+        raise ValueError(f"limits.u_min = {limits[0]!r} and limits.u_max = {limits[1]!r} are not allowed: "
                          "u_min must be <= u_max.")
-    numbers["anti_windup_code"] = count("anti_windup_code", values["anti_windup_code"], minimum=0,
-                                        maximum=len(ANTI_WINDUP_MODES) - 1)
-    if not isinstance(values["on_measurement"], (bool, np.bool_)):
-        raise ValueError(f"on_measurement = {values['on_measurement']!r} is not allowed: it must be True or False.")
-    numbers["on_measurement"] = bool(values["on_measurement"])
-    a = real_number("filter_coefficient", values["filter_coefficient"], allowed="a finite number from 0 up to 1")
+    return PIDLimits(low, high)
+
+
+def _checked_law(law) -> PIDLaw:
+    """``law`` as a PIDLaw of an int, a bool and floats in their ranges, or a ValueError naming the field."""
+    values = dict(_fields("law", law, PIDLaw))
+    anti_windup = count("law.anti_windup", values["law.anti_windup"], minimum=0, maximum=len(ANTI_WINDUP_MODES) - 1)
+    on_measurement = values["law.on_measurement"]
+    if not isinstance(on_measurement, (bool, np.bool_)):
+        raise ValueError(f"law.on_measurement = {on_measurement!r} is not allowed: it must be True or False.")
+    a = real_number("law.filter_coefficient", values["law.filter_coefficient"],
+                    allowed="a finite number from 0 up to 1")
     if not 0 <= a < 1:
-        raise ValueError(f"filter_coefficient = {values['filter_coefficient']!r} is not allowed: it must be a "
-                         "finite number from 0 up to 1 (Tf / (Tf + dt); 0 for no filter).")
-    numbers["filter_coefficient"] = a
-    return tuple(numbers[name] for name in _PID_ARGUMENTS)
+        raise ValueError(f"law.filter_coefficient = {values['law.filter_coefficient']!r} is not allowed: it must be "
+                         "a finite number from 0 up to 1 (Tf / (Tf + dt); 0 for no filter).")
+    tracking_gain = positive_number("law.tracking_gain", values["law.tracking_gain"],
+                                    allowed="a finite number > 0 in 1/s")
+    p_weight, d_weight = (real_number(name, values[name]) for name in ("law.p_weight", "law.d_weight"))
+    return PIDLaw(anti_windup, bool(on_measurement), a, tracking_gain, p_weight, d_weight)
 
 
-_PID_ARGUMENTS = ("error", "measured", "integral", "previous_error", "previous_measured", "previous_derivative",
-                  "kp", "ki", "kd", "dt", "u_min", "u_max", "anti_windup_code", "on_measurement",
-                  "filter_coefficient", "tracking_gain", "p_weight", "d_weight")
+def _fields(name: str, value, kind) -> list:
+    """``[("name.field", item), ...]`` of a group: the NamedTuple ``kind``, or a tuple or list of its fields.
+
+    Anything else is a ValueError naming ``name`` and the fields it must hold.
+    """
+    if not isinstance(value, (tuple, list)) or len(value) != len(kind._fields):
+        raise ValueError(f"{name} = {_shown(value)} is not allowed: it must be a {kind.__name__}"
+                         f"({', '.join(kind._fields)}), or a tuple of those {len(kind._fields)} numbers in that order.")
+    return [(f"{name}.{field}", item) for field, item in zip(kind._fields, value)]
 
 
-def _finite_sample(where: str, numbers, results):
-    """``results`` of one sample if the output, integral and derivative are finite, else a ValueError saying so."""
-    if all(math.isfinite(r) for r in results):
+#: pid_update's arguments, in order, as its messages name them.
+_ARGUMENTS = ("error", "measured", "memory", "gains", "dt", "limits", "law")
+
+
+def _finite_sample(where: str, arguments, results):
+    """``results = (u, memory)`` of one sample if u, its integral and derivative are finite, else a ValueError."""
+    u, memory = results
+    named = (("output u", u), ("integral E", memory.integral), ("derivative D", memory.previous_derivative))
+    if all(math.isfinite(r) for _, r in named):
         return results
-    names = ("output u", "integral E", "derivative D")
-    bad = ", ".join(f"{name} = {float(r)!r}" for name, r in zip(names, results) if not math.isfinite(r))
-    shown = ", ".join(f"{name} = {float(number)!r}" for name, number in zip(_PID_ARGUMENTS, numbers)
-                      if name not in ("anti_windup_code", "on_measurement"))
+    bad = ", ".join(f"{name} = {float(r)!r}" for name, r in named if not math.isfinite(r))
+    numbers = []
+    for name, value in zip(_ARGUMENTS, arguments):   # in order, a group's fields as memory.integral
+        numbers += ([(f"{name}.{field}", item) for field, item in zip(value._fields, value)
+                     if field not in ("anti_windup", "on_measurement")] if isinstance(value, tuple) else [(name, value)])
+    shown = ", ".join(f"{name} = {float(number)!r}" for name, number in numbers)
     raise ValueError(f"{where}: the sample overflows a float ({bad}) with {shown}; the terms Kp (b r - y), "
                      "Ki E and Kd D must stay finite: keep the gains, setpoint weights, errors and the sample time "
                      "within a physically sensible range.")
@@ -323,7 +458,7 @@ class PID:
                             "for example PIDOptions(anti_windup='clamping').")
         self.dt = dt
         self.options = options
-        self._codes = options.codes(self.dt)
+        self._law = options.codes(self.dt)
         self.reset()
 
     def reset(self) -> None:
@@ -379,11 +514,12 @@ class PID:
         with np.errstate(over="ignore", invalid="ignore"):   # an overflow is refused below, with its numbers
             for j in range(u.shape[0]):
                 error[j] = setpoint[j] - measured[j]
-                numbers = (error[j], measured[j], self.integral[j], self.previous_error[j], self.previous_measured[j],
-                           self.previous_derivative[j], self.kp[j], self.ki[j], self.kd[j], self.dt,
-                           low[j], high[j], *self._codes)
-                u[j], integral[j], derivative[j] = _finite_sample(f"PID.step, joint {j + 1}", numbers,
-                                                                  _pid_law(*numbers))
+                memory = PIDMemory(self.integral[j], self.previous_error[j], self.previous_measured[j],
+                                   self.previous_derivative[j])
+                arguments = (error[j], measured[j], memory, PIDGains(self.kp[j], self.ki[j], self.kd[j]), self.dt,
+                             PIDLimits(low[j], high[j]), self._law)
+                u[j], memory = _finite_sample(f"PID.step, joint {j + 1}", arguments, _pid_law(*arguments))
+                integral[j], derivative[j] = memory.integral, memory.previous_derivative
         # The state changes only once every joint's sample is finite.
         self.integral, self.previous_derivative, self.previous_error = integral, derivative, error
         self.previous_measured = measured.copy()

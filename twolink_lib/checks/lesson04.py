@@ -17,7 +17,7 @@ from .. import pid as _pid
 from ..arm import PAPER_ARM
 from ..dynamics import state_derivative
 from ..metrics import at_torque_limit
-from ..pid import PID, pid_update
+from ..pid import PID, PIDGains, PIDLimits, PIDMemory, PIDOptions, pid_update
 from ..scenario import PAPER_GAINS
 from ..trajectory import PAPER_PATH, joint_reference
 from ._diagnosis import function_name
@@ -40,10 +40,11 @@ def _pid_parts(error, previous_error, integral, kp, ki, kd, dt):
 def _pid_reference(error, previous_error, integral, kp, ki, kd, dt, limit):
     """The paper's PID law, one joint at a time through the library's :func:`pid_update`."""
     torque, new_integral = np.empty(2), np.empty(2)
+    law, limits = PIDOptions().codes(dt), PIDLimits(-limit, limit)
     for j in range(2):
-        torque[j], new_integral[j], _ = pid_update(
-            error[j], 0.0, integral[j], previous_error[j], 0.0, 0.0, kp[j], ki[j], kd[j], dt,
-            -limit, limit, 0, False, 0.0, 1.0 / dt)
+        torque[j], memory = pid_update(error[j], 0.0, PIDMemory(integral[j], previous_error[j]),
+                                       PIDGains(kp[j], ki[j], kd[j]), dt, limits, law)
+        new_integral[j] = memory.integral
     return torque, new_integral
 
 
