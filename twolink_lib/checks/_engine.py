@@ -718,9 +718,54 @@ def side_by_side(expected, received):
     return [("expected", shown[0]), ("received", shown[1])]
 
 
+@dataclass(frozen=True)
+class Judging:
+    """How one task's answers are compared, shown and explained, where the defaults do not serve it.
+
+    Attributes
+    ----------
+    same : callable
+        ``same(expected, received) -> bool``; :func:`close` by default.
+    resembles : callable, optional
+        ``resembles(wrong, received, expected) -> bool``, with ``expected`` a
+        function of no arguments giving the right answer: whether an answer
+        is a known mistake. By default ``same(wrong, received)``; answers that
+        carry their own error (a loop integrated at ``solve_ivp``'s default
+        accuracy amplifies it) need a looser test.
+    compare : callable
+        ``compare(expected, received) -> [(label, text), ...]``: how a wrong
+        answer is shown next to the right one; :func:`side_by_side` by default.
+    explain : callable, optional
+        ``explain(cases, answers) -> str``: a cause found from all the answers
+        together (for example a constant offset), tried when no mistake matches.
+    instead_of_error : callable, optional
+        ``instead_of_error(received) -> str``: the cause when a case that should
+        raise returned a value instead.
+    explain_error : callable, optional
+        ``explain_error(func, case, error) -> str``: the cause of an exception
+        this task's answers often raise, tried before the general one.
+    may_change : sequence of int
+        Positions of the arguments the task allows to be updated in place
+        (and returned); any other input array changed by the call fails it.
+
+    Examples
+    --------
+    >>> judging = Judging(may_change=(2,))
+    >>> judging.same is close, judging.compare is side_by_side, judging.explain
+    (True, True, None)
+    """
+
+    same: Callable[[Any, Any], bool] = close
+    resembles: Callable[[Any, Any, Callable[[], Any]], bool] | None = None
+    compare: Callable[[Any, Any], list] = side_by_side
+    explain: Callable[[Any, Any], str] | None = None
+    instead_of_error: Callable[[Any], str] | None = None
+    explain_error: Callable[[Any, Case, BaseException], str] | None = None
+    may_change: tuple = ()
+
+
 def check_answers(task: str, func, cases, correct, mistakes=(), *, verified: str, unknown: str,
-                   same=close, resembles=None, explain=None, instead_of_error=None,
-                   explain_error=None, compare=side_by_side, may_change=(), own: OwnWork | None = None) -> CheckResult:
+                  judging: Judging = Judging(), own: OwnWork | None = None) -> CheckResult:
     """Run ``func`` on every case, compare with ``correct`` and report the first problem.
 
     Parameters
@@ -738,29 +783,9 @@ def check_answers(task: str, func, cases, correct, mistakes=(), *, verified: str
         What a pass means, printed on success.
     unknown : str
         What to suggest when no known mistake matches.
-    same : callable
-        ``same(expected, received) -> bool``.
-    resembles : callable, optional
-        ``resembles(wrong, received, expected) -> bool``, with ``expected`` a
-        function of no arguments giving the right answer: whether an answer
-        is a known mistake. By default ``same(wrong, received)``; answers that
-        carry their own error (a loop integrated at ``solve_ivp``'s default
-        accuracy amplifies it) need a looser test.
-    explain : callable, optional
-        ``explain(cases, answers) -> str``: a cause found from all the answers
-        together (for example a constant offset), tried when no mistake matches.
-    instead_of_error : callable, optional
-        ``instead_of_error(received) -> str``: the cause when a case that should
-        raise returned a value instead.
-    explain_error : callable, optional
-        ``explain_error(func, case, error) -> str``: the cause of an exception
-        this task's answers often raise, tried before the general one.
-    compare : callable
-        ``compare(expected, received) -> [(label, text), ...]``: how a wrong
-        answer is shown next to the right one.
-    may_change : sequence of int
-        Positions of the arguments the task allows to be updated in place
-        (and returned); any other input array changed by the call fails it.
+    judging : Judging, optional
+        How this task's answers are compared, shown and explained, where
+        it needs more than the defaults.
     own : OwnWork, optional
         For a task that asks the student to write what the library holds:
         the library's answer, which a right answer may not call.
@@ -771,11 +796,10 @@ def check_answers(task: str, func, cases, correct, mistakes=(), *, verified: str
                                          "check(my_function), not check(my_function()).")])
     name = function_name(func, task)
     if own is None:
-        return _compare_answers(task, name, func, cases, correct, mistakes, verified, unknown, same, resembles,
-                                explain, instead_of_error, explain_error, compare, may_change)
+        return _compare_answers(task, name, func, cases, correct, mistakes, verified, unknown, judging)
     used: list[str] = []
     result = _compare_answers(task, name, _noting(func, own.answers, used), cases, correct, mistakes, verified,
-                              unknown, same, resembles, explain, instead_of_error, explain_error, compare, may_change)
+                              unknown, judging)
     if not used:
         return result
     calls = ", ".join(used)
@@ -801,9 +825,9 @@ def _noting(func, answers, used: list):
     return run
 
 
-def _compare_answers(task, name, func, cases, correct, mistakes, verified, unknown, same, resembles, explain,
-                     instead_of_error, explain_error, compare, may_change) -> CheckResult:
+def _compare_answers(task, name, func, cases, correct, mistakes, verified, unknown, judging) -> CheckResult:
     """:func:`check_answers`' comparison, for a function already known to be callable."""
+    same = judging.same
     mistakes = [*mistakes, *_order_mistakes(func, cases, correct)]
     for index, case in enumerate(cases):
         try:
@@ -818,14 +842,14 @@ def _compare_answers(task, name, func, cases, correct, mistakes, verified, unkno
             expected = f"a {case.raises.__name__}" if case.raises is not None else show(quietly(correct, case.args))
             shown = [("expected", expected)] if len(expected) <= 200 else []
             names = parameter_names(func, len(case.args))
-            cause = ((explain_error(func, case, error) if explain_error else "")
+            cause = ((judging.explain_error(func, case, error) if judging.explain_error else "")
                      or exception_habit(error, names, case.args) or case.note
                      or exception_cause(error, names, case.args))
             line = failing_line(error)
             return report(task, FAILED, f"{name} raised {type(error).__name__}: {error}",
                           [("input", case.shown), *shown, *([("in your code", line)] if line else []),
                            ("likely cause", cause)])
-        changed = [i for i in changed_in_place(case.args, given) if i not in may_change]
+        changed = [i for i in changed_in_place(case.args, given) if i not in judging.may_change]
         if changed:
             return _changed_report(task, name, func, case, changed, given)
         problem = unreadable(received)
@@ -838,7 +862,7 @@ def _compare_answers(task, name, func, cases, correct, mistakes, verified, unkno
             return report(task, FAILED, f"{name} returned {received.kind}, which the check cannot compare.",
                           [("input", case.shown), ("likely cause", received.why)])
         if case.raises is not None:
-            cause = (instead_of_error(received) if instead_of_error else "") or case.note
+            cause = (judging.instead_of_error(received) if judging.instead_of_error else "") or case.note
             return report(task, FAILED, f"{name} returned a value where it should raise an error.",
                            [("input", case.shown), ("expected", f"a {case.raises.__name__} is raised"),
                             ("received", show(received)), ("likely cause", cause or unknown)])
@@ -847,11 +871,11 @@ def _compare_answers(task, name, func, cases, correct, mistakes, verified, unkno
         if not habit and same(expected, received):
             continue
         cause = habit or precision_habit(expected, received) or (_recognise(func, cases, index, received, mistakes,
-                                     resembles or (lambda wrong, answer, _: same(wrong, answer)), correct, explain,
-                                     same)
+                                     judging.resembles or (lambda wrong, answer, _: same(wrong, answer)), correct,
+                                     judging.explain, same)
                           or _habit(func, case) or shape_cause(expected, received) or case.note or unknown)
         return report(task, FAILED, f"{name} gave a wrong answer on input {index + 1} of {len(cases)}.",
-                       [("input", case.shown), *compare(expected, received), ("likely cause", cause)])
+                       [("input", case.shown), *judging.compare(expected, received), ("likely cause", cause)])
     return report(task, PASSED, verified)
 
 

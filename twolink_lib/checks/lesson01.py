@@ -14,7 +14,7 @@ import numpy as np
 
 from ..arm import ArmParams
 from ..dynamics import energy, mass_matrix
-from ._engine import NO_ANSWER, Case, CheckResult, Mistake, check_answers, guarded
+from ._engine import NO_ANSWER, Case, CheckResult, Judging, Mistake, check_answers, guarded
 from ._inputs import ARMS, BOTH_ARMS, DEGREES, HARD_CODED_G, angle_sets, degrees_mistakes, random_inputs, vector
 
 __all__ = ["check_potential_energy", "check_kinetic_energy", "check_mass_matrix"]
@@ -151,7 +151,7 @@ def check_potential_energy(func) -> CheckResult:
                  "V = g (m1 r1 sin q1 + m2 (L1 sin q1 + r2 sin(q1 + q2))) to 1e-6 (relative), zero at the base height.",
         unknown="write each centre of mass's height first (yc1 = r1 sin q1, yc2 = L1 sin q1 + r2 sin(q1 + q2)), "
                 "then V = g (m1 yc1 + m2 yc2).",
-        explain=_constant_offset)
+        judging=Judging(explain=_constant_offset))
 
 
 def _star_mistakes():

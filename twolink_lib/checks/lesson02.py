@@ -11,7 +11,7 @@ import numpy as np
 
 from ..arm import PAPER_ARM
 from ..kinematics import ELBOW_BRANCHES, forward_kinematics, inverse_kinematics
-from ._engine import Case, CheckResult, Mistake, as_numbers, check_answers, guarded
+from ._engine import Case, CheckResult, Judging, Mistake, as_numbers, check_answers, guarded
 from ._inputs import ARMS, BOTH_ARMS, DEGREES, TEST_ARM, angle_sets, degrees_mistakes, random_inputs, vector, wrapped
 
 __all__ = ["check_forward_kinematics", "check_inverse_kinematics"]
@@ -213,11 +213,10 @@ def check_inverse_kinematics(func) -> CheckResult:
                  lambda x, y, arm, elbow: inverse_kinematics(x, y, arm, elbow)[::-1]),
     ]
     return check_answers(
-        "inverse_kinematics", func, cases, inverse_kinematics, mistakes, same=_same_angles,
-        resembles=_same_angles_in_degrees,
+        "inverse_kinematics", func, cases, inverse_kinematics, mistakes,
+        judging=Judging(same=_same_angles, resembles=_same_angles_in_degrees, instead_of_error=_ik_instead_of_error),
         verified=f"Checked 40 reachable targets (both elbows, all four quadrants, the boundary of the workspace) "
                  f"on {BOTH_ARMS}, to 1e-7 rad up to whole turns, and 4 targets out of reach, each of which "
                  "raised ValueError.",
         unknown="check theta2 first (its cosine is D), then theta1: forward kinematics of your answer should "
-                "give back (x, y).",
-        instead_of_error=_ik_instead_of_error)
+                "give back (x, y).")

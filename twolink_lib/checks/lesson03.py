@@ -10,7 +10,7 @@ import numpy as np
 
 from ..dynamics import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
 from ._diagnosis import STUDENT_FAILURES
-from ._engine import Case, CheckResult, Mistake, check_answers, close, guarded, quietly
+from ._engine import Case, CheckResult, Judging, Mistake, check_answers, close, guarded, quietly
 from ._inputs import ARMS, BOTH_ARMS, HARD_CODED_G, angle_sets, random_inputs, vector
 
 __all__ = ["check_state_derivative"]
@@ -114,4 +114,4 @@ def check_state_derivative(func) -> CheckResult:
                  "then ddq = M^-1 (tau - C dq - g - B dq) to 1e-6 (relative).",
         unknown="compute each term alone (M, C @ dq, g, B @ dq) with the library's functions and compare: "
                 "mass_matrix, coriolis_matrix, gravity_vector, damping_matrix.",
-        explain_error=_state_arguments_swapped)
+        judging=Judging(explain_error=_state_arguments_swapped))

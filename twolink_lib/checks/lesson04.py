@@ -21,7 +21,19 @@ from ..pid import PID, PIDGains, PIDLimits, PIDMemory, PIDOptions, pid_update
 from ..scenario import PAPER_GAINS
 from ..trajectory import PAPER_PATH, joint_reference
 from ._diagnosis import function_name
-from ._engine import Case, CheckResult, Mistake, OwnWork, as_numbers, check_answers, close, guarded, shapes_of, show
+from ._engine import (
+    Case,
+    CheckResult,
+    Judging,
+    Mistake,
+    OwnWork,
+    as_numbers,
+    check_answers,
+    close,
+    guarded,
+    shapes_of,
+    show,
+)
 from ._inputs import random_inputs, vector
 
 __all__ = ["check_pid_step", "check_control_loop"]
@@ -142,7 +154,7 @@ def check_pid_step(func) -> CheckResult:
                  "`return torque, integral`.", lambda *args: _pid_reference(*args)[::-1]),
     ]
     return check_answers(
-        "pid_step", func, cases, _pid_reference, mistakes, may_change=(2,),  # the integral is returned
+        "pid_step", func, cases, _pid_reference, mistakes, judging=Judging(may_change=(2,)),  # the integral is returned
         verified="Checked 24 samples with three gain sets, two sample times and two limits, the torque saturating "
                  "up, down and not at all: torque = clip(Kp e + Ki E + Kd (e - e_prev) / dt, -limit, limit) with "
                  "E = integral + e dt, and the new integral returned, to 1e-6 (relative).",
@@ -317,9 +329,9 @@ def check_control_loop(func) -> CheckResult:
 
     return check_answers(
         "control_loop", _with_fresh_pid(func) if callable(func) else func, [case], _with_fresh_pid(_loop_variant),
-        mistakes, same=lambda expected, received: close(expected, received, rtol=0.0, atol=_LOOP_TOLERANCE),
-        resembles=_resembles_run,
-        compare=first_difference,
+        mistakes, judging=Judging(same=lambda expected, received: close(expected, received, rtol=0.0,
+                                                                        atol=_LOOP_TOLERANCE),
+                                  resembles=_resembles_run, compare=first_difference),
         verified="Checked 41 samples (0.4 s of the paper's path, starting 0.05 rad and 0.1 rad off the "
                  f"reference, Kp = (20, 20), Ki = (20, 20), Kd = (0.5, 0.05), limit {_LOOP_LIMIT:g} N m, at the limit in "
                  f"{at_limit} samples): every state and torque "

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..arm import PAPER_ARM
 from ..dynamics import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
-from ._engine import Case, CheckResult, Mistake, check_answers, guarded, show
+from ._engine import Case, CheckResult, Judging, Mistake, check_answers, guarded, show
 from ._inputs import ARMS, ONE_BASED, random_inputs, vector
 
 __all__ = ["check_matlab_state_split", "check_matlab_column", "check_matlab_acceleration", "check_matlab_final_state"]
@@ -221,4 +221,4 @@ def check_matlab_final_state(func) -> CheckResult:
         verified="Checked 3 solve_ivp results of the falling arm (y of shape (4, 7)): the final state is "
                  "solution.y[:, -1], shape (4,).",
         unknown="print solution.y.shape: rows are the four states, columns the times.",
-        explain_error=_no_dense_output)
+        judging=Judging(explain_error=_no_dense_output))

@@ -27,7 +27,7 @@ import numpy as np
 from .. import linear
 from ..arm import PAPER_ARM
 from ..linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
-from ._engine import Case, CheckResult, Mistake, OwnWork, check_answers, first_form_problem, guarded
+from ._engine import Case, CheckResult, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded
 from ._inputs import ARMS, TEST_ARM
 
 __all__ = ["check_linearization", "check_loop_stability"]
@@ -139,7 +139,8 @@ def check_linearization(func) -> CheckResult:
     ]
     return check_answers(
         "linearization", func, cases, _correct_pair, [Mistake(*m) for m in mistakes],
-        same=_same_pair, explain=first_form_problem(_pair_shape), own=OwnWork(LINEARISATION_ANSWERS, _OWN_LINEARISATION),
+        judging=Judging(same=_same_pair, explain=first_form_problem(_pair_shape)),
+        own=OwnWork(LINEARISATION_ANSWERS, _OWN_LINEARISATION),
         verified="Checked (A, B) on 5 poses of two arms (the paper's and one that differs in every parameter, "
                  "g = 3.7): A = [[0, I], [-M0^-1 G0, -M0^-1 B]] with the gravity gradient G0 = dg/dq, and "
                  "B = [[0], [M0^-1]], to 1e-6 (relative).",
@@ -290,7 +291,8 @@ def check_loop_stability(func) -> CheckResult:
     ]
     return check_answers(
         "loop_stability", func, cases, loop_spectral_radius, [Mistake(*m) for m in mistakes],
-        same=_same_radius, explain=first_form_problem(_radius_shape), own=OwnWork(LOOP_ANSWERS, _OWN_LOOP),
+        judging=Judging(same=_same_radius, explain=first_form_problem(_radius_shape)),
+        own=OwnWork(LOOP_ANSWERS, _OWN_LOOP),
         verified="Checked the spectral radius of the sampled loop on 8 poses and gain sets (the paper's, doubled "
                  "Kp and Ki, P only, unused terms): the largest |pole| of the PID on the arm linearised at q under "
                  "a zero-order hold, to 1e-6 (relative).",

@@ -24,7 +24,7 @@ import numpy as np
 from .. import joint
 from ..joint import PAPER_MOTOR, Actuator, DCMotor
 from ._diagnosis import STUDENT_FAILURES
-from ._engine import Case, CheckResult, Mistake, OwnWork, check_answers, first_form_problem, guarded, quietly
+from ._engine import Case, CheckResult, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded, quietly
 
 __all__ = ["check_torque_limits", "check_quantise"]
 
@@ -151,7 +151,7 @@ def check_torque_limits(func) -> CheckResult:
          lambda m, n, v, dq: (abs(_limits(m, n, v, dq)[0]), _limits(m, n, v, dq)[1])),
     ]
     return check_answers("torque_limits", func, cases, _correct_limits, [Mistake(*m) for m in mistakes],
-                         same=_same_limits, explain=first_form_problem(_limits_shape),
+                         judging=Judging(same=_same_limits, explain=first_form_problem(_limits_shape)),
                          verified="Checked (tau_min, tau_max) on 10 motors, gear ratios (1 to 50) and joint "
                                   "speeds of both signs: N Kt (+-V_max - Kb N dq) / R, to 1e-6 (relative).",
                          unknown="compute one step at a time and print each: the motor speed w_m = N dq, the "
@@ -260,8 +260,8 @@ def check_quantise(func) -> CheckResult:
          lambda a, n: np.round(np.asarray(a, dtype=float) / (full / n)) / (full / n)),
     ]
     return check_answers("quantise", func, cases, _correct_quantise, [Mistake(*m) for m in mistakes],
-                         same=_same_angles, explain=first_form_problem(_quantise_shape),
-                         explain_error=_number_or_array,
+                         judging=Judging(same=_same_angles, explain=first_form_problem(_quantise_shape),
+                                         explain_error=_number_or_array),
                          verified="Checked the measured angle on angles of both signs (numbers and arrays) at 8, "
                                   "360, 1024 and 4096 counts per revolution: the nearest whole count of "
                                   "2 pi / counts rad, to 1e-9.",

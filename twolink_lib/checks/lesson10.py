@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ._engine import Case, CheckResult, Mistake, check_answers, first_form_problem, guarded
+from ._engine import Case, CheckResult, Judging, Mistake, check_answers, first_form_problem, guarded
 
 __all__ = ["check_inertia_about_joint", "check_ros_pid_step"]
 
@@ -90,8 +90,8 @@ def check_inertia_about_joint(func) -> CheckResult:
          lambda m, r, i: m * r * r),
     ]
     return check_answers("inertia_about_joint", func, cases, _about_joint, [Mistake(*m) for m in mistakes],
-                         same=_same_number, explain=first_form_problem(_unreadable(
-                             _number, "return one number, the inertia about the joint axis in kg m^2.")),
+                         judging=Judging(same=_same_number, explain=first_form_problem(_unreadable(
+                             _number, "return one number, the inertia about the joint axis in kg m^2."))),
                          verified="Checked I_joint = I_cm + m r^2 on 7 links (Table 1's, the paper's Gazebo URDF's, "
                                   "uneven ones, one balanced on its joint), to 1e-9 (relative).",
                          unknown="compute it by hand for Table 1's link: 0.5 * 0.25**2 / 12 + 0.5 * 0.125**2 = "
@@ -330,10 +330,9 @@ def check_ros_pid_step(func) -> CheckResult:
         ("the two results are swapped: return (command, i_error), the command first, in that order.", _swapped),
     ]
     return check_answers("ros_pid_step", func, cases, _ros_step, [Mistake(*m) for m in mistakes],
-                         same=_same_pair, explain=first_form_problem(_unreadable(
+                         judging=Judging(same=_same_pair, explain=first_form_problem(_unreadable(
                              _pair, "return two numbers, (command, i_error): the torque in N m and the new "
-                                    "integral of the error in rad s.")),
-                         explain_error=_zero_gain_division,
+                                    "integral of the error in rad s.")), explain_error=_zero_gain_division),
                          verified="Checked (command, i_error) on 14 inputs (the paper's gains and the course's; both "
                                   "antiwindup modes; i_clamp = 0, ROS 1's default, in both; i = 0), to 1e-9 "
                                   "(relative).",

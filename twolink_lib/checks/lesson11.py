@@ -16,7 +16,7 @@ import numpy as np
 from .. import linear
 from ..arm import PAPER_ARM
 from ..onboard.arithmetic import BoardPID
-from ._engine import Case, CheckResult, Mistake, OwnWork, check_answers, guarded
+from ._engine import Case, CheckResult, Judging, Mistake, OwnWork, check_answers, guarded
 from ._inputs import random_inputs
 
 __all__ = ["check_board_pid_step", "check_delayed_spectral_radius"]
@@ -140,7 +140,7 @@ def check_board_pid_step(func) -> CheckResult:
                  "saturating kicks and small errors), the integral and the torque.",
         unknown="compute it step by step in float32 (e * dt, then integral + that, ...) and compare each "
                 "intermediate with the lesson's BoardPID on the same numbers.",
-        same=_bitwise, compare=_digits,
+        judging=Judging(same=_bitwise, compare=_digits),
         own=OwnWork(BOARD_STEP_ANSWERS, "write the step in float32 yourself, in the firmware's order: "
                     "E = integral + e * dt, D = (e - previous_error) * inv_dt, u = (kp * e + ki * E) + kd * D, "
                     "clipped to [-limit, limit]. BoardPID.step is the answer: compare with it once yours passes."))
