@@ -51,6 +51,7 @@ from twolink_lib.checks import (
     response_metrics,
 )
 from twolink_lib.linear import arm_state_space, loop_spectral_radius
+from twolink_lib.pid import PIDGains, PIDLimits, PIDMemory, PIDOptions, _pid_law, pid_update
 
 SOLUTION_GAINS = ((20.0, 20.0), (160.0, 80.0), (1.5, 0.1))
 
@@ -275,18 +276,21 @@ def test_state_derivative_accepts_hand_written_answers():
 
 # --- 04 -----------------------------------------------------------------------------------
 
-def pid(error, previous_error, integral, kp, ki, kd, dt, limit, *, low=True, high=True, update_first=True,
-        i_dt=True, d_dt=True, d_sign=1.0, swap=False, return_old=False):
-    new = integral + error * (dt if i_dt else 1.0)
-    rate = d_sign * (error - previous_error) / (dt if d_dt else 1.0)
-    k_i, k_d = (kd, ki) if swap else (ki, kd)
-    u = kp * error + k_i * (new if update_first else integral) + k_d * rate
-    u = u.copy()
-    if high:
-        u[u > limit] = limit
-    if low:
-        u[u < -limit] = -limit
-    return u, integral if return_old else new
+def pid_with(*, low=True, high=True, update_first=True, i_dt=True, d_dt=True, d_sign=1.0, swap=False,
+             return_old=False):
+    """A student's PID step for check_pid_step, clipped with boolean masks; a keyword off its default is a slip."""
+    def pid(error, previous_error, integral, kp, ki, kd, dt, limit):
+        new = integral + error * (dt if i_dt else 1.0)
+        rate = d_sign * (error - previous_error) / (dt if d_dt else 1.0)
+        k_i, k_d = (kd, ki) if swap else (ki, kd)
+        u = kp * error + k_i * (new if update_first else integral) + k_d * rate
+        u = u.copy()
+        if high:
+            u[u > limit] = limit
+        if low:
+            u[u < -limit] = -limit
+        return u, integral if return_old else new
+    return pid
 
 
 def python_min_max(error, previous_error, integral, kp, ki, kd, dt, limit):
@@ -296,19 +300,41 @@ def python_min_max(error, previous_error, integral, kp, ki, kd, dt, limit):
 
 
 @pytest.mark.parametrize("wrong, hint", [
-    (lambda *a: pid(*a, low=False, high=False), "the torque is not clipped"),
-    (lambda *a: pid(*a, low=False), "clipped only from above"),
-    (lambda *a: pid(*a, high=False), "clipped only from below"),
-    (lambda *a: pid(*a, update_first=False), "updated after it is used"),
-    (lambda *a: pid(*a, i_dt=False), "the integral is missing dt"),
-    (lambda *a: pid(*a, d_dt=False), "not divided by dt"),
-    (lambda *a: pid(*a, d_sign=-1.0), "the derivative has the wrong sign"),
-    (lambda *a: pid(*a, swap=True), "Ki and Kd are swapped"),
-    (lambda *a: pid(*a, return_old=True), "the old integral was returned"),
+    (pid_with(low=False, high=False), "the torque is not clipped"),
+    (pid_with(low=False), "clipped only from above"),
+    (pid_with(high=False), "clipped only from below"),
+    (pid_with(update_first=False), "updated after it is used"),
+    (pid_with(i_dt=False), "the integral is missing dt"),
+    (pid_with(d_dt=False), "not divided by dt"),
+    (pid_with(d_sign=-1.0), "the derivative has the wrong sign"),
+    (pid_with(swap=True), "Ki and Kd are swapped"),
+    (pid_with(return_old=True), "the old integral was returned"),
     (python_min_max, "np.clip"),
 ])
 def test_pid_step_rejects(wrong, hint):
     assert_rejected(check_pid_step(wrong), hint)
+
+
+def pid_step_through(law):
+    """A right PID step that calls the library's ``law``, pid_update or its unchecked arithmetic, a joint at a time."""
+    def pid_step(error, previous_error, integral, kp, ki, kd, dt, limit):
+        torque, new_integral = np.empty(2), np.empty(2)
+        for j in range(2):
+            torque[j], memory = law(error[j], 0.0, PIDMemory(integral[j], previous_error[j]),
+                                    PIDGains(kp[j], ki[j], kd[j]), dt, PIDLimits(-limit, limit),
+                                    PIDOptions().codes(dt))
+            new_integral[j] = memory.integral
+        return torque, new_integral
+    return pid_step
+
+
+@pytest.mark.parametrize("law, called", [(pid_update, "twolink_lib.pid.pid_update"),
+                                         (_pid_law, "twolink_lib.pid._pid_law")])
+def test_a_pid_step_through_the_librarys_law_scores_0(law, called):
+    """Lesson 04 asks for the step written out: the library's one-joint law is its answer too (PID_STEP_ANSWERS)."""
+    result = check_pid_step(pid_step_through(law))
+    assert_rejected(result, f"gives the right numbers, but by calling the library's own answer, {called}")
+    assert result.score == 0.0
 
 
 def in_place_pid(error, previous_error, integral, kp, ki, kd, dt, limit):
@@ -317,7 +343,7 @@ def in_place_pid(error, previous_error, integral, kp, ki, kd, dt, limit):
 
 
 def test_pid_step_accepts_hand_written_answers():
-    assert_accepted(check_pid_step(pid))
+    assert_accepted(check_pid_step(pid_with()))
     assert_accepted(check_pid_step(in_place_pid))
     assert_accepted(check_pid_step(lambda e, pe, i, kp, ki, kd, dt, lim: (
         np.clip(kp * e + ki * (i + e * dt) + kd * (e - pe) / dt, -lim, lim), i + e * dt)))

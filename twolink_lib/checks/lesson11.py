@@ -11,6 +11,8 @@ answer that calls it scores 0 (the engine's :class:`~twolink_lib.checks._engine.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .. import linear
@@ -29,23 +31,36 @@ BOARD_STEP_ANSWERS = (BoardPID.step,)
 UNDELAYED_LOOP = (linear.loop_spectral_radius, linear.closed_loop, linear._loop_matrix)
 
 
-def _step(e, integral, previous_error, kp, ki, kd, dt, inv_dt, limit, *, order="board", arithmetic=_F,
-          divide=False, clip=True, old_integral=False, rounded=True, derivative_first=False):
-    """The board's step for one joint, and its known variations (the keywords)."""
+@dataclass(frozen=True)
+class _Slip:
+    """A known variation of the board's step: each field away from its default is one slip of a student's."""
+
+    order: str = "board"            # "board" adds (kp e + ki E) + kd D; "other" adds kp e + (ki E + kd D)
+    arithmetic: type = _F           # what every input and intermediate is: float32 on the board
+    divide: bool = False            # D = (e - e_prev) / dt, where the board multiplies by inv_dt
+    clip: bool = True               # u clipped to [-limit, limit]
+    old_integral: bool = False      # the I term on the integral before this sample's increment
+    rounded: bool = True            # the results returned as float32 (float64 arithmetic rounded once, at the end)
+    derivative_first: bool = False  # (kd (e - e_prev)) inv_dt, Python's left-to-right product, for kd D
+
+
+def _step(e, integral, previous_error, kp, ki, kd, dt, inv_dt, limit, **slips):
+    """The board's step for one joint, or with the slips of :class:`_Slip` given by name (``divide=True``)."""
+    slip = _Slip(**slips)
     e, integral, previous_error, kp, ki, kd, dt, inv_dt, limit = (
-        arithmetic(v) for v in (e, integral, previous_error, kp, ki, kd, dt, inv_dt, limit))
+        slip.arithmetic(v) for v in (e, integral, previous_error, kp, ki, kd, dt, inv_dt, limit))
     new_integral = integral + e * dt
-    derivative = (e - previous_error) / dt if divide else (e - previous_error) * inv_dt
-    used = integral if old_integral else new_integral
-    if derivative_first:
+    derivative = (e - previous_error) / dt if slip.divide else (e - previous_error) * inv_dt
+    used = integral if slip.old_integral else new_integral
+    if slip.derivative_first:
         u = (kp * e + ki * used) + (kd * (e - previous_error)) * inv_dt
-    elif order == "board":
+    elif slip.order == "board":
         u = (kp * e + ki * used) + kd * derivative
     else:
         u = kp * e + (ki * used + kd * derivative)
-    if clip:
+    if slip.clip:
         u = min(max(u, -limit), limit)
-    return (_F(u), _F(new_integral)) if rounded else (float(u), float(new_integral))
+    return (_F(u), _F(new_integral)) if slip.rounded else (float(u), float(new_integral))
 
 
 def _bitwise(expected, received) -> bool:
