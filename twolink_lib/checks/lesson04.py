@@ -162,7 +162,7 @@ def check_pid_step(func) -> CheckResult:
                 "compare with the formula.",
         own=OwnWork(PID_STEP_ANSWERS, "write the step from the formula with numpy: E = integral + error * dt, "
                     "u = kp * error + ki * E + kd * (error - previous_error) / dt, np.clip(u, -limit, limit). "
-                    "tl.PID.step (and pid_update in it) is the answer: compare with it once yours passes."))
+                    "tl.PID.step (and pid_update, the same law for one joint) is the answer: compare with it once yours passes."))
 
 
 #: The control-loop check's run: 0.4 s of the paper's path from a pose 0.05 rad
