@@ -105,14 +105,18 @@ def test_same_code_runs_without_the_compiler():
 
 
 def test_an_edit_to_the_control_law_reaches_the_cached_kernel(tmp_path):
-    """numba alone would keep using a cached kernel compiled from the old pid.py."""
+    """numba alone would keep using a cached kernel compiled from the old pid.py.
+
+    The copy takes the package's numba cache with it (modification times kept, so the kernels are newer
+    than their sources): the first run loads the kernels this tree has compiled instead of compiling
+    them again (a cold compile, 10 CPU-seconds and more), and only the edit costs a compile.
+    """
     import shutil
 
     import twolink_lib
 
     package = tmp_path / "twolink_lib"
-    shutil.copytree(os.path.dirname(twolink_lib.__file__), package,
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(os.path.dirname(twolink_lib.__file__), package)
     script = ("import sys; sys.path.insert(0, '.'); import dataclasses, twolink_lib as t;"
               "print(float(t.simulate(dataclasses.replace(t.paper_scenario(), t_final=1.0)).tau[0, 0]))")
 
