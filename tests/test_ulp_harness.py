@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from tools.run_tests import ONE_ULP_DIRECTIONS, one_ulp_environment
+from tools.run_tests import ONE_ULP_CACHES, ONE_ULP_DIRECTIONS, one_ulp_cache, one_ulp_environment
 
 PROBE = """
 import numpy as np
@@ -36,9 +36,20 @@ def exact():
     return run_probe({**os.environ, "TWOLINK_ULP_HARNESS": "0"})
 
 
+def harness_cache(tmp_path, sin, cos):
+    """The numba cache of a run with the functions moved ``sin`` and ``cos``.
+
+    In `make test`, the cache tools/run_tests.py compiled under the harness for the one-ulp notebook
+    sessions (which use it at the same time): this test then checks the very kernels those sessions run,
+    and costs no compile of its own. Elsewhere an empty folder, so the probe compiles under the harness.
+    """
+    root = os.environ.get(ONE_ULP_CACHES)
+    return one_ulp_cache(root, sin, cos) if root else str(tmp_path)
+
+
 @pytest.mark.parametrize("sin, cos", ONE_ULP_DIRECTIONS)
 def test_the_harness_moves_sin_and_cos_by_an_ulp_and_reaches_the_compiled_kernel(tmp_path, exact, sin, cos):
-    shifted = run_probe(one_ulp_environment(str(tmp_path), sin, cos))
+    shifted = run_probe(one_ulp_environment(harness_cache(tmp_path, sin, cos), sin, cos))
     assert shifted[0] == np.nextafter(exact[0], TOWARDS[sin])   # numpy's sine one ulp in its direction
     assert shifted[1] == np.nextafter(exact[1], TOWARDS[cos])   # and its cosine in its own
     assert shifted[2] != exact[2]                     # the library's formulas see the shifted cos

@@ -1,28 +1,39 @@
-"""Run every test of the course, one pytest session per kind, and say what ran and how long each took.
+"""Run every test of the course, one pytest session per kind, and say what ran and what each part cost.
 
 Called by `make test`. In order:
 
 1. ruff lints the whole tree (lessons included);
-2. ``python -m twolink_lib compile`` fills numba's cache once, so that no
-   later session pays the compile (the one-ulp sessions have caches of their
-   own, as they must);
-3. the library's tests and doctests, on every core (pytest-xdist, a file's
-   tests kept together in one worker: they share module fixtures);
-4. the notebooks, all their sessions at once, each into a log of its own,
-   printed in turn: lessons and solutions strictly (every saved output must
-   match), the student exercises laxly (they must run with their
-   placeholders), and the lessons and solutions strictly again with numpy's
-   sin and cos one ulp off (tests/ulp_harness), a stand-in for another CPU:
-   what a lesson prints must not depend on the last bit. That happens in two
-   directions, both functions rounded up and sine up with cosine down (which
-   once flipped a digit that survived the first). Each notebook session
-   spends nearly all its time in one kernel, so side by side they share the
-   cores instead of queueing. Each also reports the peak memory of every
-   notebook's kernel and fails one above 500 MB (tools/kernel_memory.py).
+2. ``python -m twolink_lib compile`` fills numba's cache, and the same again
+   under the one-ulp harness (tests/ulp_harness) into each one-ulp direction's
+   cache of its own (it must have one: a kernel compiled with the exact sine
+   and cosine would hide the shift), side by side, so that no later session
+   and no notebook kernel compiles the loops;
+3. then, all at once, each notebook session into a log of its own (printed in
+   turn after) and the library's tests and doctests (printed as they run, on
+   every core: pytest-xdist, a file's tests kept together in one worker, as
+   they share module fixtures). The notebook sessions: lessons and solutions
+   strictly (every saved output must match), the student exercises laxly
+   (they must run with their placeholders), and the lessons and solutions
+   strictly again with numpy's sin and cos one ulp off (tests/ulp_harness), a
+   stand-in for another CPU: what a lesson prints must not depend on the last
+   bit. That happens in two directions, both functions rounded up and sine up
+   with cosine down (which once flipped a digit that survived the first).
+   Each also reports the peak memory and the CPU seconds of every notebook's
+   kernel and fails one above 500 MB (tools/kernel_memory.py).
+
+Side by side because each session, and each library worker, runs one
+process at a time that often waits (for a kernel, a browser, Octave, a
+watchdog's timer): together they keep every core busy, and the run takes
+about its CPU seconds divided by the cores. The library's tests of the
+one-ulp harness load the one-ulp caches of step 2 (``ONE_ULP_CACHES``)
+instead of compiling the loops once more.
 
 A folder with no notebook yet is skipped with a note rather than counted as
-a failure. The last lines give each part's time.
+a failure. The last lines give each part's time and CPU seconds, and what the
+whole run's CPU seconds mean on this machine's cores.
 """
+
+from __future__ import annotations
 
 import os
 import shutil
@@ -30,14 +41,16 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 ROOT = Path(__file__).resolve().parent.parent
+CORES = os.cpu_count() or 1
 
 LINT = ("lint (ruff: pyflakes, import order, pycodestyle errors)", ["-m", "ruff", "check", "--no-cache", "."])
-WARM = ("the simulation loops compiled into numba's cache", ["-m", "twolink_lib", "compile"])
-LIBRARY = ("library, invariants and doctests", ["-m", "pytest", "-q", "-n", str(min(os.cpu_count() or 1, 4)),
-                                                "--dist", "loadfile"])
+COMPILE = ["-m", "twolink_lib", "compile"]
+LIBRARY = ("library, invariants and doctests", ["-m", "pytest", "-q", "-n", str(min(CORES, 4)), "--dist", "loadfile"])
 
 #: The notebook sessions: (title, pytest arguments).
 NOTEBOOK_RUNS = [
@@ -50,12 +63,20 @@ ONE_ULP_DIRECTIONS = [("up", "up"), ("up", "down")]
 ONE_ULP_ARGUMENTS = ["--nbval", "notebooks", "solutions"]
 #: Every notebook session loads the kernel-memory plugin.
 NOTEBOOK_PLUGINS = ["-p", "tools.kernel_memory"]
+#: The environment variable that gives the library's session the folder of the one-ulp caches
+#: (:func:`one_ulp_cache`), compiled before it starts.
+ONE_ULP_CACHES = "TWOLINK_ULP_CACHES"
 
 
 def notebook_environment() -> dict:
     """The environment of a notebook session: the compile notice off, because the saved outputs were made
     with compiled loops (a cold kernel would add its line to the first cell that simulates)."""
     return dict(os.environ, TWOLINK_COMPILE_NOTICE="0")
+
+
+def one_ulp_cache(root: str | Path, sin: str, cos: str) -> str:
+    """The numba cache folder, under ``root``, of the runs with sine and cosine one ulp ``sin`` and ``cos``."""
+    return str(Path(root) / f"numba-{sin}-{cos}")
 
 
 def one_ulp_environment(cache: str, sin: str = "up", cos: str = "up") -> dict:
@@ -76,6 +97,11 @@ def _has_notebooks(args) -> bool:
     return not folders or any(any((ROOT / folder).glob("*.ipynb")) for folder in folders)
 
 
+def _one_ulp_runs() -> list[tuple[str, str]]:
+    """The one-ulp directions to run: none while there is no lesson or solution yet."""
+    return ONE_ULP_DIRECTIONS if _has_notebooks(ONE_ULP_ARGUMENTS) else []
+
+
 def _notebook_sessions(scratch: Path) -> list[tuple[str, list[str], dict]]:
     """(title, pytest arguments, environment) of every notebook session that has notebooks to run."""
     sessions = []
@@ -85,64 +111,105 @@ def _notebook_sessions(scratch: Path) -> list[tuple[str, list[str], dict]]:
         else:
             print(f"== {title}: no notebooks in {', '.join(a for a in args if not a.startswith('-'))} yet, "
                   "skipped", flush=True)
-    if _has_notebooks(ONE_ULP_ARGUMENTS):
-        for sin, cos in ONE_ULP_DIRECTIONS:
-            title = f"lessons and solutions with sin one ulp {sin} and cos one ulp {cos} (nbval, strict)"
-            sessions.append((title, ONE_ULP_ARGUMENTS,
-                             one_ulp_environment(str(scratch / f"numba-{sin}-{cos}"), sin, cos)))
+    for sin, cos in _one_ulp_runs():
+        title = f"lessons and solutions with sin one ulp {sin} and cos one ulp {cos} (nbval, strict)"
+        sessions.append((title, ONE_ULP_ARGUMENTS, one_ulp_environment(one_ulp_cache(scratch, sin, cos), sin, cos)))
     return sessions
 
 
-def _run_notebooks(timings: list) -> list[str]:
-    """All notebook sessions at once, each into a log of its own, printed in turn; the titles of those that
-    failed. Each session's time runs from the common start to its own end."""
-    failed = []
-    with tempfile.TemporaryDirectory(prefix="twolink-notebooks-") as scratch:
-        started = time.monotonic()
-        running = []
-        for index, (title, args, environment) in enumerate(_notebook_sessions(Path(scratch))):
-            log = open(Path(scratch) / f"session-{index}.log", "w+")
-            process = subprocess.Popen([sys.executable, "-m", "pytest", "-q", *NOTEBOOK_PLUGINS, *args], cwd=ROOT,
-                                       env=environment, stdout=log, stderr=subprocess.STDOUT)
-            running.append((title, process, log))
-        ended = {}
-        while len(ended) < len(running):
-            for title, process, _ in running:
-                if title not in ended and process.poll() is not None:
-                    ended[title] = time.monotonic() - started
-            time.sleep(0.5)
-        for title, process, log in running:
-            timings.append((title, ended[title]))
-            print(f"== {title}", flush=True)
-            log.seek(0)
-            shutil.copyfileobj(log, sys.stdout)
-            log.close()
+@dataclass
+class Part:
+    """One process of the run: what it is, and once it has ended its wall time, CPU seconds and exit code."""
+
+    title: str
+    process: subprocess.Popen
+    log: IO[str] | None      # None: it writes to this terminal as it runs
+    started: float
+    seconds: float | None = None
+    cpu: float | None = None
+    code: int | None = None
+
+    def ended(self) -> bool:
+        """Whether the process has ended, recording its figures when it just has."""
+        if self.code is not None:
+            return True
+        if hasattr(os, "wait4"):   # its CPU seconds and those of the processes it waited for (Unix)
+            pid, status, usage = os.wait4(self.process.pid, os.WNOHANG)
+            if not pid:
+                return False
+            self.code = self.process.returncode = os.waitstatus_to_exitcode(status)
+            self.cpu = usage.ru_utime + usage.ru_stime
+        else:
+            self.code = self.process.poll()
+            if self.code is None:
+                return False
+        self.seconds = time.monotonic() - self.started
+        return True
+
+
+def _start(title: str, command: list[str], environment: dict | None = None, log: IO[str] | None = None) -> Part:
+    """``python <command>`` in the root, into ``log`` if one is given."""
+    process = subprocess.Popen([sys.executable, *command], cwd=ROOT, env=environment, stdout=log,
+                               stderr=subprocess.STDOUT if log else None)
+    return Part(title, process, log, time.monotonic())
+
+
+def _wait(parts: list[Part]) -> None:
+    """Until every part has ended; then the logs, each under its title, in the parts' order."""
+    while not all([part.ended() for part in parts]):
+        time.sleep(0.5)
+    for part in parts:
+        if part.log is not None:
+            print(f"== {part.title}", flush=True)
+            part.log.seek(0)
+            shutil.copyfileobj(part.log, sys.stdout)
+            part.log.close()
             sys.stdout.flush()
-            if process.returncode != 0:
-                failed.append(title)
-    return failed
 
 
-def _timed(title: str, command: list[str], timings: list) -> bool:
-    """Run ``python <command>`` in the root with its title above it; whether it passed."""
-    print(f"== {title}", flush=True)
-    start = time.monotonic()
-    passed = subprocess.call([sys.executable, *command], cwd=ROOT) == 0
-    timings.append((title, time.monotonic() - start))
-    return passed
+def _log(scratch: Path, name: str) -> IO[str]:
+    return open(scratch / f"{name}.log", "w+")
+
+
+def _run(scratch: Path) -> list[Part]:
+    """Every part of the run, in the order they started, each ended."""
+    print(f"== {LINT[0]}", flush=True)
+    lint = _start(*LINT)
+    _wait([lint])
+
+    compiles = [_start("the loops compiled into numba's cache", COMPILE, log=_log(scratch, "compile"))]
+    for sin, cos in _one_ulp_runs():
+        compiles.append(_start(f"the same, sin one ulp {sin} and cos one ulp {cos}, into a cache of its own", COMPILE,
+                               one_ulp_environment(one_ulp_cache(scratch, sin, cos), sin, cos),
+                               _log(scratch, f"compile-{sin}-{cos}")))
+    _wait(compiles)
+
+    notebooks = [_start(title, ["-m", "pytest", "-q", *NOTEBOOK_PLUGINS, *args], environment,
+                        _log(scratch, f"session-{index}"))
+                 for index, (title, args, environment) in enumerate(_notebook_sessions(scratch))]
+    print(f"== {LIBRARY[0]} (the notebook sessions run beside it; their logs follow it)", flush=True)
+    library = _start(*LIBRARY, dict(os.environ, **{ONE_ULP_CACHES: str(scratch)}))
+    _wait([library, *notebooks])
+    return [lint, *compiles, library, *notebooks]
+
+
+def _figure(value: float | None) -> str:
+    return "     -" if value is None else f"{value:6.0f}"
 
 
 def main() -> int:
     started = time.monotonic()
-    failed, timings = [], []
-    for title, command in (LINT, WARM, LIBRARY):
-        if not _timed(title, command, timings):
-            failed.append(title)
-    failed += _run_notebooks(timings)
-    print("== time each part took")
-    for title, seconds in timings:
-        print(f"{seconds:7.0f} s  {title}")
-    print(f"{time.monotonic() - started:7.0f} s  in all (the notebook sessions ran side by side)")
+    with tempfile.TemporaryDirectory(prefix="twolink-tests-") as scratch:
+        parts = _run(Path(scratch))
+    seconds = time.monotonic() - started
+    print("== what each part took: wall seconds from its start to its end (the parts after the compiles ran side "
+          "by side), and CPU seconds (user and system, with the processes it started)")
+    for part in parts:
+        print(f"{_figure(part.seconds)} s {_figure(part.cpu)} s CPU  {part.title}")
+    cpu = sum(part.cpu or 0.0 for part in parts)
+    print(f"{seconds:6.0f} s {cpu:6.0f} s CPU  in all; on {CORES} cores that CPU takes at least "
+          f"{cpu / CORES:.0f} s")
+    failed = [part.title for part in parts if part.code != 0]
     if failed:
         print("FAILED: " + "; ".join(failed))
         return 1
