@@ -1,4 +1,5 @@
-"""Shared fixtures: the paper's arm and scenario, an arm with unequal links, a seeded generator.
+"""Shared fixtures: the paper's arm and scenario, an arm with unequal links, a seeded generator; the files
+with slow tests first.
 
 The compile notice (twolink_lib._jit) is off in this session and the processes it starts, whose output
 tests read: tests/test_compile_notice.py turns it on where it is the subject.
@@ -13,6 +14,18 @@ from twolink_lib import PAPER_ARM, ArmParams, paper_scenario, simulate
 from twolink_lib._jit import NOTICE_SWITCH
 
 os.environ[NOTICE_SWITCH] = "0"
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(items):
+    """Every file that holds a test marked ``slow`` before the others, each group in its collected order.
+
+    `make test` runs the files on every core (pytest-xdist deals whole files out, in this order, with
+    ``--no-loadscope-reorder``) beside the notebook sessions: a long file started last would run alone at
+    the end with the other cores idle, while short files at the end fill the cores to the last.
+    """
+    slow = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow)   # a stable sort: the order within each group holds
 
 
 @pytest.fixture(scope="session")

@@ -19,6 +19,7 @@ def run(*arguments, cwd):
                           capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_csv_round_trip_is_exact(tmp_path, paper_result):
     completed = run("simulate", "--scenario", "paper", "--csv", "out.csv", "--plot", "out.png", cwd=tmp_path)
     assert completed.returncode == 0, completed.stderr

@@ -104,6 +104,7 @@ def test_same_code_runs_without_the_compiler():
     assert np.abs(plain - compiled).max() < 1e-12
 
 
+@pytest.mark.slow
 def test_an_edit_to_the_control_law_reaches_the_cached_kernel(tmp_path):
     """numba alone would keep using a cached kernel compiled from the old pid.py.
 

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import nbformat
+import pytest
 
 from tools.execute_notebooks import failed_checks
 
@@ -18,6 +19,7 @@ def test_the_committed_solutions_pass_their_own_checks():
         assert failed_checks(nbformat.read(path, as_version=4)) == [], path.name
 
 
+@pytest.mark.slow
 def test_a_solution_that_fails_its_check_is_not_saved(tmp_path):
     broken = tmp_path / SOLUTION.name
     shutil.copy(SOLUTION, broken)

@@ -27,6 +27,7 @@ _missing = run_graph.ros_missing()
 pytestmark = pytest.mark.skipif(_missing is not None, reason=f"{_missing}: the ROS graph test is skipped")
 
 
+@pytest.mark.slow
 def test_the_node_graph_over_ros_topics_gives_the_library_s_run(tmp_path):
     scenario = paper_scenario()
     ours = simulate(scenario)

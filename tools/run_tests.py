@@ -50,7 +50,9 @@ CORES = os.cpu_count() or 1
 
 LINT = ("lint (ruff: pyflakes, import order, pycodestyle errors)", ["-m", "ruff", "check", "--no-cache", "."])
 COMPILE = ["-m", "twolink_lib", "compile"]
-LIBRARY = ("library, invariants and doctests", ["-m", "pytest", "-q", "-n", str(min(CORES, 4)), "--dist", "loadfile"])
+#: The files in the order tests/conftest.py gives them (the slow ones first), not by their number of tests.
+LIBRARY = ("library, invariants and doctests", ["-m", "pytest", "-q", "-n", str(min(CORES, 4)), "--dist", "loadfile",
+                                                "--no-loadscope-reorder"])
 
 #: The notebook sessions: (title, pytest arguments).
 NOTEBOOK_RUNS = [
