@@ -32,8 +32,10 @@ It prints PASS or FAIL against each goal and exits with status 1 if any fails.
 With ``--against REF`` it then times the library of the git commit ``REF``
 (checked out into a temporary worktree) against this tree's: the paper run
 through ``simulate`` and 1,000 gain sets through ``simulate_batch``, in two
-warm processes asked in turn, so that a load spike hits both alike; for
-example ``--against 9733a50``, the code before issue 22's restructuring.
+warm processes asked in turn, so that a load spike hits both alike, and that
+in several fresh pairs of processes, since a process's own start moves a
+warm call's time by more than the difference looked for; for example
+``--against 9733a50``, the code before issue 22's restructuring.
 
 Usage: python tools/bench.py [--against REF]
 """
@@ -472,31 +474,53 @@ def _timing_server(tree: Path) -> subprocess.Popen:
     return server
 
 
-def bench_against(reference: str, repeats: int = 15) -> None:
-    """Print this tree's warm simulate() and simulate_batch() against those of the commit ``reference``."""
+def _time_pair(servers, what: str, repeats: int) -> tuple[float, float]:
+    """The median time of ``what`` in each of the two ``servers``, asked in turn ``repeats`` times.
+
+    Which one is asked first alternates: asked always first, the same tree came out 10 % faster.
+    """
+    times = [[], []]
+    for turn in range(repeats):
+        order = list(zip(servers, times))
+        for server, record in (order if turn % 2 == 0 else order[::-1]):
+            server.stdin.write(what + "\n")
+            server.stdin.flush()
+            record.append(float(server.stdout.readline()))
+    return statistics.median(times[0]), statistics.median(times[1])
+
+
+def bench_against(reference: str, repeats: int = 15, pairs: int = 4) -> None:
+    """Print this tree's warm simulate() and simulate_batch() against those of the commit ``reference``.
+
+    A warm call's time moves from one process to the next by more than
+    the difference looked for (the same tree's simulate took 824 to
+    1175 us in eight fresh processes here), so each tree gets ``pairs``
+    fresh processes, one of each side by side at a time, and the verdict is
+    the median of the pairs' ratios, with their range.
+    """
     root = Path(__file__).resolve().parent.parent
     with tempfile.TemporaryDirectory() as folder:
         old_tree = Path(folder) / "old"
         subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(old_tree), reference], cwd=root,
                        check=True)
         try:
-            servers = [_timing_server(root), _timing_server(old_tree)]
             label = subprocess.run(["git", "log", "-1", "--format=%h %ad", "--date=short", reference], cwd=root,
                                    capture_output=True, text=True, check=True).stdout.strip()
-            print(f"(e) this tree against {label}, each warm in its own process, asked in turn")
+            print(f"(e) this tree against {label}: {pairs} pairs of warm processes, one of each asked in turn")
+            measured = {"simulate": [], "batch": []}
+            for _ in range(pairs):
+                servers = [_timing_server(root), _timing_server(old_tree)]
+                for what, record in measured.items():
+                    record.append(_time_pair(servers, what, repeats))
+                for server in servers:
+                    server.stdin.close()
+                    server.wait()
             for what, unit, scale in (("simulate", "ms", 1e3), ("batch", "s", 1.0)):
-                times = [[], []]
-                for _ in range(repeats):
-                    for server, record in zip(servers, times):
-                        server.stdin.write(what + "\n")
-                        server.stdin.flush()
-                        record.append(float(server.stdout.readline()))
-                new, old = (statistics.median(record) for record in times)
+                ratios = [old / new for new, old in measured[what]]
+                new, old = (statistics.median(times) for times in zip(*measured[what]))
                 print(f"    {'simulate(paper)' if what == 'simulate' else 'batch of 1,000':16s} now "
-                      f"{scale * new:8.3f} {unit}, then {scale * old:8.3f} {unit}: {old / new:.2f}x")
-            for server in servers:
-                server.stdin.close()
-                server.wait()
+                      f"{scale * new:8.3f} {unit}, then {scale * old:8.3f} {unit}: {statistics.median(ratios):.2f}x "
+                      f"(pairs {min(ratios):.2f}x to {max(ratios):.2f}x)")
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(old_tree)], cwd=root, check=False)
 
