@@ -36,7 +36,9 @@ and :func:`pack` and its use in :func:`_closed_loop`. ``simulate`` and
 ``simulate_batch`` then have it both.
 
 The loop is numba-compiled plain float maths; with ``NUMBA_DISABLE_JIT=1``
-the very same code runs as Python.
+the very same code runs as Python, and so does a small call while numba's
+cache is still empty (:func:`_ran_in_python`, as ``twolink_lib._jit``'s
+``use_compiled`` decides).
 """
 
 from __future__ import annotations
