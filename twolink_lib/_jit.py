@@ -110,9 +110,7 @@ class CompileNotice(event.Listener):
         return module.split(".")[0] == __name__.split(".")[0]
 
     def _write(self, text: str) -> None:
-        stream = self.stream or sys.stdout
-        stream.write(text)
-        stream.flush()
+        _say(text, self.stream)
 
     def _show(self) -> None:
         with self._lock:
@@ -159,12 +157,11 @@ def in_cache(dispatcher) -> bool:
     overloads = getattr(dispatcher, "overloads", None)
     if overloads is None or overloads:   # None: NUMBA_DISABLE_JIT=1 made it a plain function, nothing to compile
         return True
-    cache = getattr(dispatcher, "_cache", None)
-    index = getattr(cache, "_cache_file", None)
+    index = _cache_index(dispatcher)
     if index is None:
         return False
     try:
-        _, machine, code = cache._index_key(None, dispatcher.targetctx.codegen())
+        _, machine, code = dispatcher._cache._index_key(None, dispatcher.targetctx.codegen())
         return any(key[1:] == (machine, code) for key in index._load_index())
     except Exception:   # an unreadable or foreign index: numba would compile
         return False
@@ -172,8 +169,20 @@ def in_cache(dispatcher) -> bool:
 
 def cache_folder(dispatcher) -> Path | None:
     """The folder numba caches ``dispatcher`` in, or None when it is not cached."""
-    index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    index = _cache_index(dispatcher)
     return None if index is None else Path(index._cache_path)
+
+
+def _cache_index(dispatcher):
+    """numba's index file of ``dispatcher``'s cache, or None when numba does not cache it."""
+    return getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+
+
+def _say(text: str, stream=None) -> None:
+    """Write ``text`` at once (to standard output by default): the notices must show while a cell runs."""
+    stream = stream or sys.stdout
+    stream.write(text)
+    stream.flush()
 
 
 class CompileLock:
@@ -254,7 +263,6 @@ class _Background:
 
     def __init__(self):
         self.process = None
-        self.started = 0.0
         self.folder = None
         self._lock = threading.Lock()
 
@@ -263,7 +271,7 @@ class _Background:
         with self._lock:
             if self.folder is not None:
                 return
-            self.folder, self.started = folder, time.monotonic()
+            self.folder = folder
             if CompileLock(folder).holder() is None:
                 package_parent = str(Path(__file__).resolve().parent.parent)
                 environment = dict(os.environ, **{PYTHON_START_SWITCH: "0", NOTICE_SWITCH: "0"})
@@ -277,8 +285,7 @@ class _Background:
                 except OSError:   # no way to start a process here: the call compiles itself
                     return
             if os.environ.get(NOTICE_SWITCH) != "0":
-                sys.stdout.write(PYTHON_START_NOTICE)
-                sys.stdout.flush()
+                _say(PYTHON_START_NOTICE)
 
     def running(self) -> bool:
         """Whether a compile into the cache is still going on: the child this process started, or another's."""
@@ -292,15 +299,13 @@ class _Background:
         """Wait (with :data:`WAIT_NOTICE`) until the compile ends and has cached ``dispatchers``, or WAIT_LIMIT."""
         shown = os.environ.get(NOTICE_SWITCH) != "0"
         if shown:
-            sys.stdout.write(WAIT_NOTICE)
-            sys.stdout.flush()
+            _say(WAIT_NOTICE)
         started = time.monotonic()
         while self.running() and not all(in_cache(d) for d in dispatchers) \
                 and time.monotonic() - started < WAIT_LIMIT:
             time.sleep(0.1)
         if shown:
-            sys.stdout.write(f" done in {time.monotonic() - started:.0f} s\n")
-            sys.stdout.flush()
+            _say(f" done in {time.monotonic() - started:.0f} s\n")
 
 
 _BACKGROUND = _Background()

@@ -69,8 +69,8 @@ from ._integrator import (
     integrate_round,
     start_lane,
 )
+from ._jit import cache_folder, use_compiled
 from ._jit import compiled as _compiled
-from ._jit import use_compiled
 from .controllers import feedforward, mode_code, mode_torque, pid_limits
 from .dynamics import MAX_ANGLE, MAX_SPEED, gravity_vector
 from .joint import _clipped_torque_limits, _nearest_count, joint_coefficients
@@ -516,8 +516,8 @@ def _drop_stale_compiled_kernels() -> None:
     """
     package = Path(__file__).parent
     newest = max((package / name).stat().st_mtime for name in _COMPILED_SOURCES)
-    cache = getattr(getattr(_closed_loop, "_cache", None), "_cache_path", None)
-    for folder in {package / "__pycache__", *([Path(cache)] if cache else [])}:
+    cache = cache_folder(_closed_loop)
+    for folder in {package / "__pycache__", *([cache] if cache else [])}:
         for entry in folder.glob("_kernel.*.nb[ic]"):   # the index and the compiled code it points to
             try:
                 if entry.stat().st_mtime < newest:
