@@ -76,7 +76,7 @@ from .dynamics import MAX_ANGLE, MAX_SPEED, gravity_vector
 from .joint import _clipped_torque_limits, _nearest_count, joint_coefficients
 from .pid import PIDGains, PIDLaw, PIDLimits, PIDMemory, _pid_law
 from .steps import DEFAULT_TOLERANCE
-from .trajectory import reference_samples, sampled_reference
+from .trajectory import _sampled_reference, reference_samples
 
 __all__ = ["KernelArgs", "Law", "Joint", "Controller", "Prepared", "prepare", "pack", "run", "run_batch", "ADAPTIVE",
            "LANES", "STEP_BUDGET", "STIFF_STEPS", "DIVERGED", "TOO_MANY_STEPS"]
@@ -164,7 +164,8 @@ def pack(scenario, q_des) -> KernelArgs:
     preload = np.zeros(2)
     if scenario.pid.bumpless_start:
         preload[:] = gravity_vector(scenario.initial_state[:2], scenario.arm)
-    model = scenario.arm if scenario.model is None else scenario.model
+    arm = _floats(joint_coefficients(scenario.arm, actuators))
+    model = arm if scenario.model is None else _floats(joint_coefficients(scenario.model, actuators))
     # The intervals from instant to instant, as run_sampled_loop takes them; none on time (dt itself,
     # not a difference of k dt, which is dt only to round-off).
     spans = np.diff(scenario.sample_instants) if scenario.jitter > 0 else np.zeros(0)
@@ -172,11 +173,11 @@ def pack(scenario, q_des) -> KernelArgs:
     return KernelArgs(
         q_des=q_des, noise=np.ascontiguousarray(noise), spans=spans, feedforward=feedforward(scenario, q_des),
         x0=np.asarray(scenario.initial_state, dtype=float), preload=preload,
-        arm=_floats(joint_coefficients(scenario.arm, actuators)),
-        law=Law(dt=float(scenario.dt), pid=scenario.pid.codes(scenario.dt), delay=int(scenario.computation_delay)),
+        arm=arm,
+        law=Law(dt=float(scenario.dt), pid=scenario.pid._law(scenario.dt), delay=int(scenario.computation_delay)),
         joint=Joint(torque_limit=float(scenario.torque_limit), motor=motor, has_motor=actuators is not None,
                     resolution=0.0 if sensor is None else float(sensor.resolution)),
-        controller=Controller(code=mode_code(scenario.controller), model=_floats(joint_coefficients(model, actuators))),
+        controller=Controller(code=mode_code(scenario.controller), model=model),
         kp=np.asarray(scenario.kp, dtype=float), ki=np.asarray(scenario.ki, dtype=float),
         kd=np.asarray(scenario.kd, dtype=float))
 
@@ -212,7 +213,8 @@ def prepare(scenario) -> Prepared:
     ((1001,), (1001,), True)
     """
     xe_d, ye_d, q_des = (array.copy() for array in
-                         sampled_reference(scenario.path, scenario.dt, scenario.n_samples, scenario.arm, scenario.elbow))
+                         _sampled_reference(scenario.path, scenario.dt, scenario.n_samples, scenario.arm,
+                                            scenario.elbow))
     args = pack(scenario, q_des)
     if scenario.jitter == 0.0:
         return Prepared(t=scenario.times, xe_d=xe_d, ye_d=ye_d, q_des=args.q_des, args=args)
@@ -222,7 +224,7 @@ def prepare(scenario) -> Prepared:
 
 
 def _floats(values) -> tuple:
-    return tuple(float(value) for value in values)
+    return tuple(map(float, values))
 
 
 def run(args: KernelArgs, substeps: int = ADAPTIVE, tolerance: float = DEFAULT_TOLERANCE):

@@ -16,6 +16,7 @@ Conventions used throughout the library
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,6 +35,8 @@ MAX_ANGLE = 1e6
 COEFFICIENT_NAMES = ("L1", "L2", "r1", "r2", "m1", "m2", "b1", "b2", "g", "I1", "I2")
 # Each entry's index in that tuple, so compiled code reads ``c[C_M2]`` rather than ``c[5]``.
 C_L1, C_L2, C_R1, C_R2, C_M1, C_M2, C_B1, C_B2, C_G, C_I1, C_I2 = range(len(COEFFICIENT_NAMES))
+# The fields in that order in one call (every run reads them: a loop over the names cost 4 us a run).
+_COEFFICIENT_FIELDS = operator.attrgetter(*COEFFICIENT_NAMES)
 
 
 def _check(name: str, value: float, ok: bool, allowed: str) -> None:
@@ -146,7 +149,7 @@ class ArmParams:
         >>> PAPER_ARM.coefficients()[C_M2]
         0.5
         """
-        return tuple(float(getattr(self, name)) for name in COEFFICIENT_NAMES)
+        return tuple(map(float, _COEFFICIENT_FIELDS(self)))
 
 
 def _derived_quantities(arm: ArmParams) -> dict[str, tuple[float, tuple[str, ...]]]:

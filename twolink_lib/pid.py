@@ -233,7 +233,10 @@ class PIDOptions:
         >>> PIDOptions(derivative_filter=0.01).codes(0.01)
         PIDLaw(anti_windup=0, on_measurement=False, filter_coefficient=0.5, tracking_gain=100.0, p_weight=1.0, d_weight=1.0)
         """
-        dt = positive_number("dt", dt, allowed="a sample time, a finite number > 0 in seconds")
+        return self._law(positive_number("dt", dt, allowed="a sample time, a finite number > 0 in seconds"))
+
+    def _law(self, dt: float) -> PIDLaw:
+        """:meth:`codes` for a ``dt`` already checked (a Scenario's)."""
         tf = self.derivative_filter
         if self.tracking_gain is None and not math.isfinite(1.0 / dt):
             raise ValueError(f"dt = {dt!r} is not allowed with tracking_gain=None: the tracking gain 1 / dt "

@@ -363,6 +363,11 @@ def sampled_reference(path: LineDwellCircle, dt: float, n_samples: int, arm: Arm
     if not math.isfinite((n_samples - 1) * dt):
         raise ValueError(f"dt = {dt!r} is not allowed with n_samples = {n_samples}: the last sample time "
                          "(n_samples - 1) dt overflows a float.")
+    return _sampled_reference(path, dt, n_samples, arm, elbow)
+
+
+def _sampled_reference(path, dt, n_samples, arm, elbow):
+    """:func:`sampled_reference` without its checks, for a Scenario's own fields (checked when it was made)."""
     if n_samples > _REMEMBERED_SAMPLES:
         return _read_only(reference_samples(path, np.arange(n_samples) * dt, arm, elbow))
     return _remembered_reference(path, dt, n_samples, arm, elbow)
