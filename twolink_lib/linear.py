@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import math
 import numbers
+import sys
+from typing import TYPE_CHECKING
 
-import control as ct
 import numpy as np
 
 from ._validation import joint_gains, positive_number, real_array
@@ -33,10 +34,24 @@ from .arm import ArmParams
 from .dynamics import damping_matrix, mass_matrix
 from .joint import PAPER_MOTOR, DCMotor, actuator_pair
 
+if TYPE_CHECKING:
+    import control as ct
+
 __all__ = ["DCMotor", "PAPER_MOTOR", "motor_system", "motor_state_space",
            "gravity_gradient", "linearize", "arm_state_space",
            "pid_controller", "closed_loop", "spectral_radius", "loop_spectral_radius",
            "stability_limit", "GAIN_TERMS"]
+
+def _control():
+    """python-control, imported by the first call that builds a system rather than with this module.
+
+    Importing it costs about 1.5 CPU-s (it brings scipy.signal and
+    scipy.stats), and the checks, the dashboard and most lessons use only
+    this module's matrices and stability limits.
+    """
+    import control
+    return control
+
 
 #: The gain names :func:`stability_limit` accepts, in the order (P, I, D).
 GAIN_TERMS = ("kp", "ki", "kd")
@@ -74,6 +89,7 @@ def motor_system(motor: DCMotor = PAPER_MOTOR) -> ct.TransferFunction:
     array([-28.12+52.55j, -28.12-52.55j])
     """
     m = _motor(motor)
+    ct = _control()
     return ct.tf([m.Kt], [m.J * m.L, m.J * m.R + m.b * m.L, m.b * m.R + m.Kt * m.Kb],
                  inputs="V", outputs="w", name="motor")
 
@@ -105,6 +121,7 @@ def motor_state_space(motor: DCMotor = PAPER_MOTOR) -> ct.StateSpace:
     """
     m = _motor(motor)
     A = [[-m.b / m.J, m.Kt / m.J], [-m.Kb / m.L, -m.R / m.L]]
+    ct = _control()
     return ct.ss(A, [[0.0], [1.0 / m.L]], [[1.0, 0.0]], [[0.0]],
                  inputs="V", outputs="w", states=["w", "i"], name="motor")
 
@@ -268,6 +285,7 @@ def arm_state_space(arm: ArmParams, q, actuator=None) -> ct.StateSpace:
     [-52.24  -5.94   3.94   4.86]
     """
     A, B = _continuous_matrices(arm, q, actuator)
+    ct = _control()
     return ct.ss(A, B, _OUTPUT, np.zeros((2, 2)), inputs=["tau1", "tau2"], outputs=["theta1", "theta2"],
                  states=_STATES, name="arm")
 
@@ -411,6 +429,7 @@ def pid_controller(kp: float, ki: float, kd: float, dt: float, name: str = "pid"
     dt = positive_number("dt", dt, allowed="a finite number > 0 (seconds)")
     if not isinstance(name, str) or not name:
         raise ValueError(f"name = {name!r} is not allowed: it must be a non-empty str, the system's name.")
+    ct = _control()
     return ct.ss(*_controller_matrices(kp, ki, kd, dt), dt, inputs="e", outputs="u", name=name)
 
 
@@ -459,6 +478,7 @@ def closed_loop(arm: ArmParams, q, kp, ki, kd, dt: float, actuator=None) -> ct.S
     (8, 0.01, 0.9795)
     """
     arm, pose, (kp, ki, kd), dt, _, _, _ = _loop(arm, q, kp, ki, kd, dt, actuator)   # refused before python-control
+    ct = _control()
     plant = ct.sample_system(arm_state_space(arm, pose, actuator), dt, method="zoh")
     controllers = [pid_controller(kp[j], ki[j], kd[j], dt, name=f"pid{j + 1}") for j in range(2)]
     loop = ct.feedback(plant * ct.append(*controllers), np.eye(2))
@@ -547,12 +567,14 @@ def spectral_radius(system) -> float:
     --------
     >>> spectral_radius([0.5, -0.9 + 0.1j])
     0.9055385138137417
+    >>> import control as ct
     >>> spectral_radius(ct.tf([1], [1, 1]))
     Traceback (most recent call last):
     ...
     ValueError: spectral_radius: system is a continuous-time system, which is not allowed: the unit circle is the stability test of a discrete system; sample it first (control.sample_system) or give its poles.
     """
-    if isinstance(system, ct.LTI):
+    ct = sys.modules.get("control")   # a python-control system exists only once python-control is imported
+    if ct is not None and isinstance(system, ct.LTI):
         if not ct.isdtime(system, strict=True):
             raise ValueError("spectral_radius: system is a continuous-time system, which is not allowed: the unit "
                              "circle is the stability test of a discrete system; sample it first "

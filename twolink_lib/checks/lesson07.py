@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 
-import control as ct
 import numpy as np
 
 from .. import linear
@@ -29,6 +28,9 @@ from ..arm import PAPER_ARM
 from ..linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
 from ._engine import Case, CheckResult, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded
 from ._inputs import ARMS, TEST_ARM
+
+# The slips' loops import python-control where they build one: imported here, it would cost every kernel that
+# imports the checks 1.5 CPU-s, as twolink_lib.linear explains.
 
 __all__ = ["check_linearization", "check_loop_stability"]
 
@@ -163,6 +165,8 @@ def _continuous_radius(arm, q, kp, ki, kd, dt):
 
 def _euler_radius(arm, q, kp, ki, kd, dt):
     """The loop with the plant sampled by forward Euler, Ad = I + A dt, Bd = B dt (no exact hold)."""
+    import control as ct
+
     P = arm_state_space(arm, q)
     plant = ct.ss(np.eye(4) + P.A * dt, P.B * dt, P.C, P.D, dt)
     pids = [pid_controller(kp[j], ki[j], kd[j], dt) for j in range(2)]
@@ -175,6 +179,8 @@ def _d_without_dt(arm, q, kp, ki, kd, dt):
 
 def _integral_kept(arm, q, kp, ki, kd, dt):
     """The loop with every PID's two states kept, the integral's too where Ki = 0 (a pole at exactly z = 1)."""
+    import control as ct
+
     plant = ct.sample_system(arm_state_space(arm, q), dt, method="zoh")
     pids = [ct.ss([[1.0, 0.0], [0.0, 0.0]], [[dt], [1.0]], [[ki[j], -kd[j] / dt]], [[kp[j] + ki[j] * dt + kd[j] / dt]],
                   dt) for j in range(2)]
@@ -184,6 +190,8 @@ def _integral_kept(arm, q, kp, ki, kd, dt):
 def _pid_block(kp, ki, kd, dt, *, d_sign=1.0, integral_step=None):
     """One joint's discrete PID as the task writes it (a state only for a non-zero gain), with two slips:
     ``d_sign = -1`` for the difference taken backwards, ``integral_step = 1`` for Bc without its dt."""
+    import control as ct
+
     step = dt if integral_step is None else integral_step
     states = [(1.0, step, ki)] if ki else []
     states += [(0.0, 1.0, d_sign * -kd / dt)] if kd else []
@@ -197,6 +205,8 @@ def _pid_block(kp, ki, kd, dt, *, d_sign=1.0, integral_step=None):
 def _slipped_radius(arm, q, kp, ki, kd, dt, *, sign=-1, joints=(0, 1), **slip):
     """The loop's radius with a slip: positive feedback (``sign = 1``), the joints' gains exchanged, or a
     slip of :func:`_pid_block`."""
+    import control as ct
+
     plant = ct.sample_system(arm_state_space(arm, q), dt, method="zoh")
     pids = [_pid_block(kp[j], ki[j], kd[j], dt, **slip) for j in joints]
     return spectral_radius(ct.feedback(plant * ct.append(*pids), np.eye(2), sign=sign))
