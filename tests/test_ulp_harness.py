@@ -20,6 +20,9 @@ from twolink_lib._trig import sin_cos
 print(*(repr(float(v)) for v in sin_cos(0.3)))
 scenario = paper_scenario()   # a reference of zeros, which the harness cannot move: only the loop's own trigonometry
 print(repr(float(_kernel.run(_kernel.pack(scenario, np.zeros((scenario.n_samples, 2))))[0].sum())))
+single = np.float32(0.3)   # a board's float32 arithmetic (lesson 11): its own ulp, and it stays float32
+print(float(np.sin(single).dtype == np.cos(single).dtype == np.float32), repr(float(np.sin(single))),
+      repr(float(np.cos(single))))
 """
 
 TOWARDS = {"up": np.inf, "down": -np.inf}
@@ -59,6 +62,10 @@ def test_the_harness_moves_sin_and_cos_by_an_ulp_and_reaches_the_compiled_kernel
     assert shifted[5] == np.nextafter(exact[5], TOWARDS[cos])
     assert shifted[6] != exact[6]                     # in its compiled loop too
     assert abs(shifted[6] - exact[6]) < 1e-9
+    assert shifted[7] == exact[7] == 1.0              # float32 in, float32 out, as numpy's own
+    single = {"up": np.float32(np.inf), "down": np.float32(-np.inf)}
+    assert shifted[8] == np.nextafter(np.float32(exact[8]), single[sin])   # one float32 ulp, not a float64's
+    assert shifted[9] == np.nextafter(np.float32(exact[9]), single[cos])
 
 
 def test_an_unknown_direction_stops_the_interpreter_with_the_reason(tmp_path):
@@ -67,3 +74,17 @@ def test_an_unknown_direction_stops_the_interpreter_with_the_reason(tmp_path):
                                text=True, timeout=60)
     assert completed.returncode != 0 and "ran" not in completed.stdout
     assert "TWOLINK_ULP_COS = 'sideways' is not allowed: use 'up' or 'down'" in completed.stderr
+
+
+def test_one_cache_serves_each_direction_its_own_functions(tmp_path):
+    """numpy's shifted sin and cos are cached (a process loads them instead of compiling them), each direction
+    under a function of its own: the cache of one never gives the other its results."""
+    probe = "import numpy as np; print(repr(float(np.sin(0.3))), repr(float(np.cos(0.3))))"
+    for direction in ("up", "down", "up"):
+        completed = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120,
+                                   env=one_ulp_environment(str(tmp_path), direction, direction), check=True)
+        sine, cosine = (float(word) for word in completed.stdout.split())
+        assert sine == np.nextafter(np.sin(0.3), TOWARDS[direction])
+        assert cosine == np.nextafter(np.cos(0.3), TOWARDS[direction])
+    assert {path.name.split("-")[0] for path in tmp_path.rglob("*.nbi")} == {
+        "sitecustomize.sin_up", "sitecustomize.sin_down", "sitecustomize.cos_up", "sitecustomize.cos_down"}
