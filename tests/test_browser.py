@@ -339,9 +339,12 @@ def test_voila_app_meets_wcag_aa_and_works_from_the_keyboard(browser, blocked, f
         tab_to(page, "Real joint: motor, gearbox, encoder", most=4)
         page.keyboard.press("Enter")
         page.wait_for_function("() => document.activeElement.getAttribute('aria-expanded') === 'true'", timeout=10_000)
-        for title in ("Live heat map: circle RMS", "Controller and reference"):
-            page.get_by_text(title).first.click()
+        # The panels are an accordion: opening the next closes the heat map, so its first paint is awaited
+        # before that click (clicked one after the other, on an overloaded machine, the paint once did not
+        # come within the time-out).
+        page.get_by_text("Live heat map: circle RMS").first.click()
         first_paint_ms(page, ".twolink-heat-map")
+        page.get_by_text("Controller and reference").first.click()
         page.wait_for_timeout(500)
         counts, blocking = axe_violations(page)
         report(capsys, f"keyboard: Tab x {presses} to Kp1, ArrowRight changed the run; Tab x {more} on to play, "
