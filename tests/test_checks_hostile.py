@@ -27,7 +27,7 @@ import twolink_lib
 import twolink_lib as tl
 from twolink_lib import checks
 from twolink_lib.checks import FAILED, CheckResult, time_limit
-from twolink_lib.checks import _engine as engine
+from twolink_lib.checks import _report as report
 from twolink_lib.checks import _sandbox as sandbox
 from twolink_lib.checks._engine import Case, check_answers, guarded
 
@@ -165,7 +165,7 @@ def no_limit_left_running():
     """After every test here: no time-limited block left open, no check still counted as running."""
     yield
     assert sandbox._ALARM.regions == [] and not sandbox._WATCHED, "a time-limited block was left open"
-    assert engine._inside == [0]
+    assert report._inside == [0]
 
 
 @pytest.fixture

@@ -1,8 +1,6 @@
-"""The checks' engine: the result type, the report, and the loop that compares answers.
+"""The checks' engine: the loop that compares answers, and the causes it names for a wrong one.
 
-This module owns what every check shares: :class:`CheckResult` and its three
-statuses, the printed report (:func:`report`), how a value is shown to a
-student (:func:`show`), how answers are compared (:func:`close`), how a
+This module owns how answers are compared (:func:`close`), how a
 student's function is called safely (:func:`call`, :func:`quietly`: on copies,
 under the time limit, its answer turned into plain data), what :func:`guarded`
 promises of every check (it reports and never raises for the student's code,
@@ -11,9 +9,9 @@ raises a typed error for a bad argument of the check's own), how a known
 mistake is recognised from the answers it gives (the lesson's, and the ones
 every task shares: the outputs in another order, ``*`` for ``@``, ``^`` for a
 power), and :func:`check_answers`, which runs a student's function on a
-check's inputs and reports the first problem. It knows nothing about arms or
-lessons; the lesson modules supply the inputs, the right answers and the
-known mistakes.
+check's inputs and reports the first problem. The result type and the report
+are :mod:`._report`'s. It knows nothing about arms or lessons; the lesson modules supply the inputs,
+the right answers and the known mistakes.
 """
 
 from __future__ import annotations
@@ -21,7 +19,6 @@ from __future__ import annotations
 import functools
 import inspect
 import itertools
-import textwrap
 import types
 import typing
 import warnings
@@ -50,6 +47,20 @@ from ._diagnosis import (
     xor_for_power,
     xor_in_frames,
 )
+from ._report import (
+    FAILED,
+    PASSED,
+    CheckResult,
+    _complex,
+    _inside,
+    as_numbers,
+    not_attempted,
+    report,
+    shapes_of,
+    show,
+    too_long,
+    with_note,
+)
 from ._sandbox import (
     CourseConstants,
     TimeLimitExceeded,
@@ -65,155 +76,6 @@ from ._sandbox import (
     tamed,
     watching,
 )
-
-PASSED = "passed"
-FAILED = "not yet right"
-NOT_ATTEMPTED = "not attempted yet"
-_STATUSES = (PASSED, FAILED, NOT_ATTEMPTED)
-
-_WIDTH = 100  # characters per printed line
-
-
-@dataclass(frozen=True)
-class CheckResult:
-    """The outcome of one check: true when the task passed.
-
-    Attributes
-    ----------
-    task : str
-        The name of the task, as printed.
-    status : {"passed", "not yet right", "not attempted yet"}
-    message : str
-        Everything the check printed.
-
-    Examples
-    --------
-    >>> result = CheckResult("demo", PASSED, "demo: passed.")
-    >>> bool(result), result.passed, result.score
-    (True, True, 1.0)
-    >>> CheckResult("demo", "almost", "")
-    Traceback (most recent call last):
-    ...
-    ValueError: CheckResult.status = 'almost' is not allowed: use 'passed', 'not yet right' or 'not attempted yet'.
-    """
-
-    task: str
-    status: str
-    message: str
-
-    def __post_init__(self) -> None:
-        if self.status not in _STATUSES:
-            raise ValueError(f"CheckResult.status = {self.status!r} is not allowed: use 'passed', "
-                             "'not yet right' or 'not attempted yet'.")
-
-    @property
-    def passed(self) -> bool:
-        """Whether the task passed."""
-        return self.status == PASSED
-
-    @property
-    def score(self) -> float:
-        """1.0 when passed, else 0.0: the grade nbgrader reads from a test cell's output."""
-        return 1.0 if self.passed else 0.0
-
-    def __bool__(self) -> bool:
-        return self.passed
-
-    def __str__(self) -> str:
-        return self.message
-
-
-# --- reporting -------------------------------------------------------------------------
-
-_inside = [0]   # how many guarded checks are running: their reports are printed once, by the outermost
-
-
-def report(task: str, status: str, summary: str, details=()) -> CheckResult:
-    """Print a headline and indented ``label: text`` lines, and return the result.
-
-    Inside a :func:`guarded` check the printing waits for the check's end, so
-    that a result replaced there (a constant the student's code changed) is
-    the only one printed.
-    """
-    lines = [textwrap.fill(f"{task}: {status}. {summary}", width=_WIDTH, subsequent_indent="  ",
-                           break_long_words=False, break_on_hyphens=False)]
-    pad = max([14] + [len(label) + 2 for label, _ in details])
-    lines += [_detail(label, text, pad) for label, text in details]
-    message = "\n".join(lines)
-    if not _inside[0]:
-        print(message)
-    return CheckResult(task, status, message)
-
-
-def _detail(label: str, text: str, pad: int = 14) -> str:
-    """One ``label: text`` line of a report, wrapped and indented."""
-    return textwrap.fill(text, width=_WIDTH, initial_indent=f"  {label + ':':<{pad}}", subsequent_indent=" " * (pad + 2),
-                         break_long_words=False, break_on_hyphens=False)
-
-
-def with_note(result: CheckResult, label: str, text: str) -> CheckResult:
-    """``result`` with one more ``label: text`` line at the end of its report (printed by the check)."""
-    return CheckResult(result.task, result.status, f"{result.message}\n{_detail(label, text)}")
-
-
-def not_attempted(task: str, name: str) -> CheckResult:
-    return report(task, NOT_ATTEMPTED,
-                   f"{name} still raises NotImplementedError: replace the line "
-                   "`raise NotImplementedError()` with your code, run that cell, then run this check again.")
-
-
-def show(value, shapes: bool = False, digits: int = 6) -> str:
-    """A value on one line, as a student would print it, to ``digits`` significant figures; ``shapes`` adds
-    each array's shape."""
-    if value is None:
-        return "None"
-    if isinstance(value, (tuple, list)):
-        return "(" + ", ".join(show(v, shapes, digits) for v in value) + ("," if len(value) == 1 else "") + ")"
-    if _complex(value):
-        return np.array2string(np.asarray(value), separator=", ",
-                               formatter={"complex_kind": lambda v: f"{v:.{digits}g}"})
-    try:
-        array = np.asarray(value, dtype=float)
-    except STUDENT_FAILURES:
-        try:
-            text = repr(value)
-        except STUDENT_FAILURES:
-            text = f"a {type(value).__name__}"
-        return text if len(text) <= 200 else text[:197] + "..."
-    if array.ndim == 0:
-        return f"{float(array):.{digits}g}"
-    text = np.array2string(array, separator=", ", max_line_width=10**9, threshold=60,
-                           formatter={"float_kind": lambda v: f"{v:.{digits}g}"})
-    text = " ".join(text.split())
-    return f"{text} ({shape_words(array.shape)})" if shapes else text
-
-
-def shapes_of(value):
-    """The nested shapes of a value, to tell whether two answers differ in structure."""
-    numeric = as_numbers(value)
-    if isinstance(numeric, tuple):
-        return tuple(shapes_of(v) for v in value)
-    return None if numeric is None else numeric.shape
-
-
-def _complex(value) -> bool:
-    """Whether ``value`` is a complex number or array (read as reals, it would lose its imaginary part)."""
-    return isinstance(value, (complex, np.ndarray, np.generic)) and np.iscomplexobj(value)
-
-
-def as_numbers(value):
-    """``value`` as an array of floats, a tuple of such for ragged sequences, or None (complex numbers too)."""
-    if _complex(value):
-        return None
-    if isinstance(value, (tuple, list)):
-        try:
-            return np.asarray(value, dtype=float)
-        except STUDENT_FAILURES:
-            return tuple(as_numbers(v) for v in value)
-    try:
-        return np.asarray(value, dtype=float)
-    except STUDENT_FAILURES:
-        return None
 
 
 def close(expected, received, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
@@ -311,16 +173,6 @@ def unreadable(value) -> str:
 #: How many calls' time limits a whole check may last before code of the student's that runs outside a
 #: call (an attribute of an object they passed) is stopped.
 CHECK_TIME_LIMITS = 10
-
-TOO_LONG = ("look for a loop that never ends: a `while` whose condition never becomes false (a counter that is "
-            "never updated, a tolerance never reached), or a long time.sleep; run your function alone on this "
-            "input, and interrupt the kernel (the stop button) if it hangs.")
-
-
-def too_long(task: str, name: str, seconds: float, details=()) -> CheckResult:
-    """The report of a student's function stopped by the time limit."""
-    return report(task, FAILED, f"{name} did not return within {seconds:g} s, so the check stopped it.",
-                  [*details, ("likely cause", TOO_LONG)])
 
 
 def _student_code_raised(error: BaseException, check) -> bool:

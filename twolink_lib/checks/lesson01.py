@@ -14,8 +14,9 @@ import numpy as np
 
 from ..arm import ArmParams
 from ..dynamics import energy, mass_matrix
-from ._engine import NO_ANSWER, Case, CheckResult, Judging, Mistake, check_answers, guarded
+from ._engine import NO_ANSWER, Case, Judging, Mistake, check_answers, guarded
 from ._inputs import ARMS, BOTH_ARMS, DEGREES, HARD_CODED_G, angle_sets, degrees_mistakes, random_inputs, vector
+from ._report import CheckResult
 
 __all__ = ["check_potential_energy", "check_kinetic_energy", "check_mass_matrix"]
 

@@ -11,8 +11,9 @@ import numpy as np
 
 from ..arm import PAPER_ARM
 from ..kinematics import ELBOW_BRANCHES, forward_kinematics, inverse_kinematics
-from ._engine import Case, CheckResult, Judging, Mistake, as_numbers, check_answers, guarded
+from ._engine import Case, Judging, Mistake, check_answers, guarded
 from ._inputs import ARMS, BOTH_ARMS, DEGREES, TEST_ARM, angle_sets, degrees_mistakes, random_inputs, vector, wrapped
+from ._report import CheckResult, as_numbers
 
 __all__ = ["check_forward_kinematics", "check_inverse_kinematics"]
 

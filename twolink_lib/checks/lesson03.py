@@ -10,8 +10,9 @@ import numpy as np
 
 from ..dynamics import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
 from ._diagnosis import STUDENT_FAILURES
-from ._engine import Case, CheckResult, Judging, Mistake, check_answers, close, guarded, quietly
+from ._engine import Case, Judging, Mistake, check_answers, close, guarded, quietly
 from ._inputs import ARMS, BOTH_ARMS, HARD_CODED_G, angle_sets, random_inputs, vector
+from ._report import CheckResult
 
 __all__ = ["check_state_derivative"]
 

@@ -21,20 +21,9 @@ from ..pid import PID, PIDGains, PIDLimits, PIDMemory, PIDOptions, pid_update
 from ..scenario import PAPER_GAINS
 from ..trajectory import PAPER_PATH, joint_reference
 from ._diagnosis import function_name
-from ._engine import (
-    Case,
-    CheckResult,
-    Judging,
-    Mistake,
-    OwnWork,
-    as_numbers,
-    check_answers,
-    close,
-    guarded,
-    shapes_of,
-    show,
-)
+from ._engine import Case, Judging, Mistake, OwnWork, check_answers, close, guarded
 from ._inputs import random_inputs, vector
+from ._report import CheckResult, as_numbers, shapes_of, show
 
 __all__ = ["check_pid_step", "check_control_loop"]
 

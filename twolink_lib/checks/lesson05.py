@@ -29,8 +29,9 @@ from ..metrics import (
 )
 from ..scenario import PAPER_GAINS, Scenario, paper_scenario
 from ._diagnosis import STUDENT_FAILURES, failing_line, shape_words, unwrapped, xor_in_frames
-from ._engine import FAILED, PASSED, CheckResult, exception_habit, guarded, not_attempted, quietly, report
+from ._engine import exception_habit, guarded, quietly
 from ._inputs import wrapped
+from ._report import FAILED, PASSED, CheckResult, not_attempted, report
 
 __all__ = ["check_tuning"]
 

@@ -11,8 +11,9 @@ import numpy as np
 
 from ..arm import PAPER_ARM
 from ..dynamics import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix, state_derivative
-from ._engine import Case, CheckResult, Judging, Mistake, check_answers, guarded, show
+from ._engine import Case, Judging, Mistake, check_answers, guarded
 from ._inputs import ARMS, ONE_BASED, random_inputs, vector
+from ._report import CheckResult, show
 
 __all__ = ["check_matlab_state_split", "check_matlab_column", "check_matlab_acceleration", "check_matlab_final_state"]
 

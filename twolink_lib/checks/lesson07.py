@@ -26,8 +26,9 @@ import numpy as np
 from .. import linear
 from ..arm import PAPER_ARM
 from ..linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
-from ._engine import Case, CheckResult, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded
+from ._engine import Case, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded
 from ._inputs import ARMS, TEST_ARM
+from ._report import CheckResult
 
 # The slips' loops import python-control where they build one: imported here, it would cost every kernel that
 # imports the checks 1.5 CPU-s, as twolink_lib.linear explains.

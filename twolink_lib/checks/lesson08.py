@@ -24,7 +24,8 @@ import numpy as np
 from .. import joint
 from ..joint import PAPER_MOTOR, Actuator, DCMotor
 from ._diagnosis import STUDENT_FAILURES
-from ._engine import Case, CheckResult, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded, quietly
+from ._engine import Case, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded, quietly
+from ._report import CheckResult
 
 __all__ = ["check_torque_limits", "check_quantise"]
 

@@ -17,8 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import coriolis_matrix, damping_matrix, gravity_vector, mass_matrix
-from ._engine import Case, CheckResult, Mistake, check_answers, guarded
+from ._engine import Case, Mistake, check_answers, guarded
 from ._inputs import ARMS, HARD_CODED_G, angle_sets, random_inputs, vector
+from ._report import CheckResult
 
 __all__ = ["check_gravity_feedforward", "check_computed_torque_gains", "check_computed_torque"]
 

@@ -18,8 +18,9 @@ import numpy as np
 from .. import linear
 from ..arm import PAPER_ARM
 from ..onboard.arithmetic import BoardPID
-from ._engine import Case, CheckResult, Judging, Mistake, OwnWork, check_answers, guarded
+from ._engine import Case, Judging, Mistake, OwnWork, check_answers, guarded
 from ._inputs import random_inputs
+from ._report import CheckResult
 
 __all__ = ["check_board_pid_step", "check_delayed_spectral_radius"]
 
