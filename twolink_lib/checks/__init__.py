@@ -31,13 +31,14 @@ times that) and gets copies of its inputs, and a constant of the course that
 the student's code changed anyway (``PAPER_ARM``, ``PAPER_GAINS`` ...) is put
 back and named.
 
-Where things are: ``_report`` (the result type, its statuses, the report and how a value is shown), ``_engine``
-(the comparison loop and mistake recognition), ``_diagnosis`` (reading a failed call: the student's line, `*`
-for `@`, `^` for a power, 1-based slices and indices, shapes in words, inputs changed in place), ``_sandbox``
-(the time limit, copies in and plain data out, the course's constants kept), ``_inputs`` (the inputs and hints
-several checks share), and one module per exercise, ``lessonNN.py`` from ``lesson01``, each exporting its checks
-in its ``__all__``: the package finds every lesson module and exports what it exports, so a new exercise's
-checks need no line here.
+Where things are: ``_report`` (the result type, its statuses, the report and how a value is shown), ``_causes``
+(the likely cause of a failed answer: what an exception means, an answer's wrong form, float32, an np.matrix or
+complex numbers), ``_engine`` (the comparison loop and mistake recognition), ``_diagnosis`` (reading a failed
+call: the student's line, `*` for `@`, `^` for a power, 1-based slices and indices, shapes in words, inputs
+changed in place), ``_sandbox`` (the time limit, copies in and plain data out, the course's constants kept),
+``_inputs`` (the inputs and hints several checks share), and one module per exercise, ``lessonNN.py`` from
+``lesson01``, each exporting its checks in its ``__all__``: the package finds every lesson module and exports
+what it exports, so a new exercise's checks need no line here.
 
 Conventions are the library's: radians, ``theta2`` relative to link 1, state
 ``x = [theta1, theta2, dtheta1, dtheta2]``, SI units.

@@ -28,8 +28,9 @@ from ..metrics import (
     response_metrics,
 )
 from ..scenario import PAPER_GAINS, Scenario, paper_scenario
+from ._causes import exception_habit
 from ._diagnosis import STUDENT_FAILURES, failing_line, shape_words, unwrapped, xor_in_frames
-from ._engine import exception_habit, guarded, quietly
+from ._engine import guarded, quietly
 from ._inputs import wrapped
 from ._report import FAILED, PASSED, CheckResult, not_attempted, report
 

@@ -26,7 +26,8 @@ import numpy as np
 from .. import linear
 from ..arm import PAPER_ARM
 from ..linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
-from ._engine import Case, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded
+from ._causes import first_form_problem
+from ._engine import Case, Judging, Mistake, OwnWork, check_answers, guarded
 from ._inputs import ARMS, TEST_ARM
 from ._report import CheckResult
 

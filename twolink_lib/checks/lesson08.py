@@ -23,8 +23,9 @@ import numpy as np
 
 from .. import joint
 from ..joint import PAPER_MOTOR, Actuator, DCMotor
+from ._causes import first_form_problem
 from ._diagnosis import STUDENT_FAILURES
-from ._engine import Case, Judging, Mistake, OwnWork, check_answers, first_form_problem, guarded, quietly
+from ._engine import Case, Judging, Mistake, OwnWork, check_answers, guarded, quietly
 from ._report import CheckResult
 
 __all__ = ["check_torque_limits", "check_quantise"]

@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from ._engine import Case, Judging, Mistake, check_answers, first_form_problem, guarded
+from ._causes import first_form_problem
+from ._engine import Case, Judging, Mistake, check_answers, guarded
 from ._report import CheckResult
 
 __all__ = ["check_inertia_about_joint", "check_ros_pid_step"]
