@@ -28,7 +28,7 @@ import twolink_lib as tl
 from twolink_lib import checks
 from twolink_lib.checks import FAILED, CheckResult, time_limit
 from twolink_lib.checks import _report as report
-from twolink_lib.checks import _sandbox as sandbox
+from twolink_lib.checks import _time_limit as limits
 from twolink_lib.checks._engine import Case, check_answers, guarded
 
 CHECKS = [getattr(checks, name) for name in checks.__all__ if name.startswith("check_")]
@@ -164,7 +164,7 @@ BEFORE = fingerprint()
 def no_limit_left_running():
     """After every test here: no time-limited block left open, no check still counted as running."""
     yield
-    assert sandbox._ALARM.regions == [] and not sandbox._WATCHED, "a time-limited block was left open"
+    assert limits._ALARM.regions == [] and not limits._WATCHED, "a time-limited block was left open"
     assert report._inside == [0]
 
 

@@ -35,10 +35,11 @@ Where things are: ``_report`` (the result type, its statuses, the report and how
 (the likely cause of a failed answer: what an exception means, an answer's wrong form, float32, an np.matrix or
 complex numbers), ``_engine`` (the comparison loop and mistake recognition), ``_diagnosis`` (reading a failed
 call: the student's line, `*` for `@`, `^` for a power, 1-based slices and indices, shapes in words, inputs
-changed in place), ``_sandbox`` (the time limit, copies in and plain data out, the course's constants kept),
-``_inputs`` (the inputs and hints several checks share), and one module per exercise, ``lessonNN.py`` from
-``lesson01``, each exporting its checks in its ``__all__``: the package finds every lesson module and exports
-what it exports, so a new exercise's checks need no line here.
+changed in place), ``_time_limit`` (the time limit: the alarm, the watchdog of other threads), ``_sandbox``
+(whose code is the student's, copies in and plain data out, the course's constants kept), ``_inputs`` (the
+inputs and hints several checks share), and one module per exercise, ``lessonNN.py`` from ``lesson01``, each
+exporting its checks in its ``__all__``: the package finds every lesson module and exports what it exports, so a
+new exercise's checks need no line here.
 
 Conventions are the library's: radians, ``theta2`` relative to link 1, state
 ``x = [theta1, theta2, dtheta1, dtheta2]``, SI units.
@@ -50,7 +51,7 @@ import re
 
 from ..metrics import TUNING_SPEC, ResponseMetrics, TuningSpec, response_metrics
 from ._report import FAILED, NOT_ATTEMPTED, PASSED, CheckResult
-from ._sandbox import time_limit
+from ._time_limit import time_limit
 
 #: The lesson modules, ``lessonNN.py`` in this folder, in order: a new one is found without a line here.
 _LESSONS = tuple(importlib.import_module(f"{__name__}.{module.name}")

@@ -59,18 +59,16 @@ from ._report import (
 )
 from ._sandbox import (
     CourseConstants,
-    TimeLimitExceeded,
     Unusable,
     copied,
-    current_time_limit,
     is_student_code,
     is_student_type,
     library_calls,
-    limited,
     plain,
     tamed,
     watching,
 )
+from ._time_limit import TimeLimitExceeded, current_time_limit, limited
 
 
 def close(expected, received, *, rtol: float = 1e-6, atol: float = 1e-9) -> bool:
@@ -98,7 +96,7 @@ def quietly(func, args):
 def call(func, args):
     """``(func(*args), positions of the arguments it changed in place)``, quietly, on copies, time-limited.
 
-    Raises :class:`~twolink_lib.checks._sandbox.TimeLimitExceeded` when the
+    Raises :class:`~twolink_lib.checks._time_limit.TimeLimitExceeded` when the
     student's code runs past the limit, and the student's exception otherwise,
     made safe to read (:func:`~twolink_lib.checks._sandbox.tamed`).
     """
