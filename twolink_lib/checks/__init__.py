@@ -36,7 +36,8 @@ Where things are: ``_report`` (the result type, its statuses, the report and how
 complex numbers), ``_engine`` (the comparison loop and mistake recognition), ``_diagnosis`` (reading a failed
 call: the student's line, `*` for `@`, `^` for a power, 1-based slices and indices, shapes in words, inputs
 changed in place), ``_time_limit`` (the time limit: the alarm, the watchdog of other threads), ``_sandbox``
-(whose code is the student's, copies in and plain data out, the course's constants kept), ``_inputs`` (the
+(whose code is the student's, copies in and plain data out, the course's constants kept), ``_library_calls``
+(which of the library's functions a student's answer called, for a "write your own" task), ``_inputs`` (the
 inputs and hints several checks share), and one module per exercise, ``lessonNN.py`` from ``lesson01``, each
 exporting its checks in its ``__all__``: the package finds every lesson module and exports what it exports, so a
 new exercise's checks need no line here.

@@ -44,6 +44,7 @@ from ._diagnosis import (
     unwrapped,
     xor_in_frames,
 )
+from ._library_calls import library_calls
 from ._report import (
     FAILED,
     PASSED,
@@ -63,7 +64,6 @@ from ._sandbox import (
     copied,
     is_student_code,
     is_student_type,
-    library_calls,
     plain,
     tamed,
     watching,
@@ -307,7 +307,7 @@ class OwnWork:
     """A "write your own" task's rule: the library functions that are its answer, and what to do instead.
 
     A right answer that calls one of ``answers`` (however it reached it: see
-    :class:`~twolink_lib.checks._sandbox.library_calls`) scores 0, with a
+    :class:`~twolink_lib.checks._library_calls.library_calls`) scores 0, with a
     message naming the function; a wrong one is reported as wrong, its
     mistake first, with the call named after it.
     """
