@@ -44,8 +44,6 @@ def _student_code_between(frame, entry):
     return None
 
 
-# --- the time limit --------------------------------------------------------------------------
-
 class TimeLimitExceeded(BaseException):
     """Raised in a student's code that ran past the time limit.
 
@@ -196,7 +194,7 @@ class _Watchdog:
         Not cancelled with ``PyThreadState_SetAsyncExc(id, NULL)``: CPython
         3.11 then leaves the interpreter's eval breaker set for good, and the
         next ``sys.settrace`` in any thread spins for ever (the diagnosis's
-        :class:`watching` hung a later check that way). Once ``active`` is
+        :class:`~twolink_lib.checks._sandbox.watching` hung a later check that way). Once ``active`` is
         False no new exception is set, so the loop runs at most twice.
         """
         while True:
