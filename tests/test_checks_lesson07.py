@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import twolink_lib as tl
-from twolink_lib import PAPER_ARM
+from twolink_lib import PAPER_ARM, sampled_loop
 from twolink_lib.checks import FAILED, PASSED, check_linearization, check_loop_stability
 
 SOLUTION = Path(__file__).resolve().parents[1] / "solutions" / "07_linear_analysis.ipynb"
@@ -33,10 +33,14 @@ def accepted(result):
 
 
 def refused_as_the_library(result, function):
-    """Scored 0 for calling the library's answer, and the message names the function called."""
+    """Scored 0 for calling the library's answer, and the message names the function called.
+
+    A public function is named where the lessons call it, ``twolink_lib.linear``; a private one where it is
+    defined (``sampled_loop._discrete_matrices``)."""
     assert result.status == FAILED and result.score == 0.0, result.message
     flat = " ".join(result.message.split())
-    assert "the library's own answer" in flat and f"twolink_lib.linear.{function}" in flat, result.message
+    named = f"twolink_lib.{function}" if "." in function else f"twolink_lib.linear.{function}"
+    assert "the library's own answer" in flat and named in flat, result.message
     assert "scores 0" in flat, result.message
 
 
@@ -139,12 +143,12 @@ def loop_radius(arm, q, kp, ki, kd, dt):
     return float(np.abs(ct.feedback(plant * ct.append(*pids), np.eye(2)).poles()).max())
 ''', "pid_controller"),
     "the library's private loop matrix": ('''
-from twolink_lib.linear import _discrete_matrices, _loop_matrix
+from twolink_lib.sampled_loop import _discrete_matrices, _loop_matrix
 
 def loop_radius(arm, q, kp, ki, kd, dt):
     matrix = _loop_matrix(*_discrete_matrices(arm, np.asarray(q), dt), np.asarray(kp), np.asarray(ki), np.asarray(kd), dt)
     return float(np.abs(np.linalg.eigvals(matrix)).max())
-''', "_discrete_matrices"),
+''', "sampled_loop._discrete_matrices"),
     "a thread of the student's": ('''
 import threading
 
@@ -217,7 +221,7 @@ def test_a_partial_of_the_librarys_loop_scores_zero():
 
 
 def test_a_second_copy_of_the_library_module_is_recognised_by_its_file():
-    spec = importlib.util.spec_from_file_location("twolink_lib._a_copy_of_linear", tl.linear.__file__)
+    spec = importlib.util.spec_from_file_location("twolink_lib._a_copy_of_sampled_loop", sampled_loop.__file__)
     copy = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(copy)
     assert copy.loop_spectral_radius is not tl.linear.loop_spectral_radius

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .. import linear
+from .. import linear, sampled_loop
 from ..arm import PAPER_ARM
 from ..linear import arm_state_space, linearize, loop_spectral_radius, pid_controller, spectral_radius
 from ._causes import first_form_problem
@@ -41,12 +41,14 @@ _POSES = ((0.7, -1.1), (math.pi / 2, 0.0), (0.3, 1.9), (-2.5, 1.2), (1.2, 0.4))
 
 # --- the library's own answers -------------------------------------------------------------------
 
-#: The functions of ``twolink_lib/linear.py`` that answer task 1: the linearisation and its gravity gradient.
-LINEARISATION_ANSWERS = (linear.arm_state_space, linear._continuous_matrices, linear.linearize,
-                         linear.gravity_gradient)
-#: The functions of ``twolink_lib/linear.py`` that answer task 2: the PID, the sampled plant and the loop.
-LOOP_ANSWERS = (linear.pid_controller, linear._controller_matrices, linear.closed_loop, linear.loop_spectral_radius,
-                linear._loop_matrix, linear._discrete_matrices, linear.stability_limit)
+#: The library's functions that answer task 1 (``linear`` and ``sampled_loop``): the linearisation and its
+#: gravity gradient.
+LINEARISATION_ANSWERS = (linear.arm_state_space, sampled_loop._continuous_matrices, sampled_loop.linearize,
+                         sampled_loop.gravity_gradient)
+#: The library's functions that answer task 2: the PID, the sampled plant and the loop.
+LOOP_ANSWERS = (linear.pid_controller, sampled_loop._controller_matrices, linear.closed_loop,
+                sampled_loop.loop_spectral_radius, sampled_loop._loop_matrix, sampled_loop._discrete_matrices,
+                sampled_loop.stability_limit)
 
 
 # --- task 1: the linearisation ---------------------------------------------------------------

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import linear
+from .. import linear, sampled_loop
 from ..arm import PAPER_ARM
 from ..onboard.arithmetic import BoardPID
 from ._engine import Case, Judging, Mistake, OwnWork, check_answers, guarded
@@ -29,7 +29,7 @@ _F = np.float32
 #: The library's answer to task 1, which lesson 11 teaches the student to write: the float build's step.
 BOARD_STEP_ANSWERS = (BoardPID.step,)
 #: What task 2 may not call: the library's loop and its radius, which have no delay.
-UNDELAYED_LOOP = (linear.loop_spectral_radius, linear.closed_loop, linear._loop_matrix)
+UNDELAYED_LOOP = (sampled_loop.loop_spectral_radius, linear.closed_loop, sampled_loop._loop_matrix)
 
 
 @dataclass(frozen=True)

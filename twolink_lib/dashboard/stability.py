@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from ..arm import PAPER_ARM
+from ..sampled_loop import loop_spectral_radius, stability_limit
 from ..scenario import PAPER_GAINS
 from ..trajectory import PAPER_PATH, joint_reference
 from .values import GAIN_KEYS
@@ -45,8 +46,6 @@ STABILITY_LIMITS = {
 def compute_stability_limits(dt: float = STABILITY_DT, gains: dict = PAPER_GAINS) -> dict:
     """The stable range of each gain at each pose of :data:`STABILITY_POSES`, the other gains ``gains``.
 
-    Imports python-control (through :mod:`twolink_lib.linear`): about 0.8 s the first time.
-
     Returns
     -------
     dict
@@ -59,8 +58,6 @@ def compute_stability_limits(dt: float = STABILITY_DT, gains: dict = PAPER_GAINS
     ValueError
         If the loop is unstable at one of the poses with ``gains`` themselves.
     """
-    from ..linear import loop_spectral_radius, stability_limit
-
     limits = {}
     for name, key in GAIN_KEYS.items():
         limits[name] = {}
