@@ -533,6 +533,9 @@ def main() -> int:
     start = time.perf_counter()
     # Other processes on the machine slow every figure down alike, but the absolute goals (b), (c) feel it.
     print("load average over the last minute: {:.2f} on {} cores".format(os.getloadavg()[0], os.cpu_count()))
+    # The warm figures need the compiled loops: with numba's cache cold (a fresh clone, an edited source) the
+    # runs would take the plain-Python start while the loops compile in the background, and be timed so.
+    subprocess.run([sys.executable, "-m", "twolink_lib", "compile"], check=True)
     paper_time = bench_engines()
     bench_batch()
     bench_dashboard_update()
