@@ -19,7 +19,6 @@ import types
 
 from ._sandbox import _DEEPEST
 
-# --- the library's own answer ------------------------------------------------------------------
 
 class LibraryAnswerCalled(RuntimeError):
     """Raised in a process the student's code started when it calls a library answer the task forbids.
