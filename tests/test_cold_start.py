@@ -46,14 +46,8 @@ SCENARIOS = {
 }
 
 
-def histories_of(args, count):
-    n = args.q_des.shape[0]
-    return (np.empty((count, n, 4)), np.zeros((count, n, 2)), np.empty(count, dtype=np.int64),
-            np.empty(count, dtype=np.int64))
-
-
 def in_python(args, kp, ki, kd, substeps=_kernel.ADAPTIVE):
-    histories = histories_of(args, kp.shape[0])
+    histories = _kernel._histories(kp.shape[0], args.q_des.shape[0])
     assert _kernel._ran_in_python(args, (substeps, _kernel.DEFAULT_TOLERANCE), (kp, ki, kd), histories)
     return histories
 

@@ -250,8 +250,7 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     whichever sets share the lanes with it.
     """
     count, n = kp.shape[0], args.q_des.shape[0]
-    histories = (np.empty((count, n, 4)), np.zeros((count, n, 2)), np.empty(count, dtype=np.int64),
-                 np.empty(count, dtype=np.int64))
+    histories = _histories(count, n)
     steps, gains = (int(substeps), float(tolerance)), (kp, ki, kd)
     entry = (_closed_loop_single if count == 1 else _closed_loop_group,)
     if not use_compiled(entry, count * n * _python_cost(substeps)):
@@ -265,6 +264,13 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     with ThreadPoolExecutor(max_workers=get_num_threads()) as pool:   # one thread per core numba may use
         list(pool.map(lambda group: _closed_loop_group(args, steps, gains, histories, group, groups), range(groups)))
     return histories
+
+
+def _histories(count: int, n: int):
+    """What the loop fills for ``count`` sets of ``n`` samples: states, tau (zeros: the loop takes them so),
+    failed_at and reason."""
+    return (np.empty((count, n, 4)), np.zeros((count, n, 2)), np.empty(count, dtype=np.int64),
+            np.empty(count, dtype=np.int64))
 
 
 def _python_cost(substeps: int) -> float:
