@@ -253,7 +253,7 @@ def _alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except (PermissionError, OSError):   # another user's process, or a system without signal 0
+    except OSError:   # another user's process (PermissionError), or a system without signal 0
         return True
     return True
 
