@@ -1,6 +1,7 @@
 """tools/kernel_start.py: a notebook kernel that dies while starting says why, and is started once more."""
 
 import os
+from pathlib import Path
 
 import nbval.kernel
 import pytest
@@ -45,6 +46,9 @@ def test_nbval_starts_its_kernels_through_it_and_a_real_kernel_answers():
                                                     stderr=open(os.devnull, "w"))
     try:
         assert manager.is_alive()
+        # Unix sockets in the plugin's own folder: no TCP port for another process to take first.
+        assert manager.transport == "ipc" and Path(manager.ip).parent == kernel_start.SOCKETS
+        assert client.execute_interactive("x = 6 * 7", timeout=30)["content"]["status"] == "ok"
     finally:
         client.stop_channels()
         manager.shutdown_kernel(now=True)

@@ -19,9 +19,10 @@ Called by `make test`. In order:
    bit. That happens in two directions, both functions rounded up and sine up
    with cosine down (which once flipped a digit that survived the first).
    Each also reports the peak memory and the CPU seconds of every notebook's
-   kernel and fails one above 500 MB (tools/kernel_memory.py), and shows
-   why a kernel died while starting, then starts it once more
-   (tools/kernel_start.py).
+   kernel and fails one above 500 MB (tools/kernel_memory.py); its kernels
+   talk over Unix sockets of their own, which no other process can take
+   first, and one that dies while starting says why and is started once
+   more (tools/kernel_start.py).
 
 Side by side because each session, and each library worker, runs one
 process at a time that often waits (for a kernel, a browser, Octave, a
@@ -65,7 +66,7 @@ NOTEBOOK_RUNS = [
 #: The one-ulp runs over the lessons and solutions: (sine's direction, cosine's direction).
 ONE_ULP_DIRECTIONS = [("up", "up"), ("up", "down")]
 ONE_ULP_ARGUMENTS = ["--nbval", "notebooks", "solutions"]
-#: Every notebook session loads the kernel-memory plugin, and the one that says why a kernel died starting.
+#: Every notebook session loads the kernel-memory plugin and the kernel-start one.
 NOTEBOOK_PLUGINS = ["-p", "tools.kernel_memory", "-p", "tools.kernel_start"]
 #: The environment variable that gives the library's session the folder of the one-ulp caches
 #: (:func:`one_ulp_cache`), compiled before it starts.
