@@ -134,6 +134,46 @@ def test_one_sample_of_delay_applies_each_torque_one_sample_later(scenario):
     np.testing.assert_array_equal(delayed.tau[1], undelayed.tau[0])
 
 
+def test_the_compiled_interval_is_the_python_arithmetic_bit_for_bit(scenario, monkeypatch):
+    from twolink_lib.onboard import in_the_loop
+
+    chaotic = dataclasses.replace(scenario, kp=tuple(3.0 * k for k in scenario.kp), jitter=2e-3)
+    compiled = run_sampled_loop(chaotic, _law(BoardPID, chaotic))
+    monkeypatch.setattr(in_the_loop, "_rk4_interval", in_the_loop._rk4_interval.py_func)
+    plain = run_sampled_loop(chaotic, _law(BoardPID, chaotic))
+    for name in ("q", "dq", "tau"):
+        np.testing.assert_array_equal(getattr(compiled, name), getattr(plain, name))
+
+
+@pytest.mark.slow
+def test_an_edit_to_the_arm_s_equations_reaches_the_cached_interval(tmp_path):
+    """numba alone would keep the interval compiled from the old dynamics.py (as for the engine's kernels)."""
+    import os
+    import shutil
+    import sys
+
+    import twolink_lib
+
+    package = tmp_path / "twolink_lib"
+    shutil.copytree(os.path.dirname(twolink_lib.__file__), package)   # with its cache, times kept
+    script = ("import sys; sys.path.insert(0, '.'); import twolink_lib as t;"
+              "from twolink_lib.onboard.in_the_loop import _rk4_interval; s = t.paper_scenario();"
+              "print(_rk4_interval((0.0, 0.0, 0.0, 0.0), (1.0, 0.0), s.arm.coefficients(), s.dt, 4)[2])")
+
+    def first_rate():
+        done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True,
+                              check=True, env={**os.environ, "TWOLINK_COMPILE_NOTICE": "0"})
+        return float(done.stdout.split()[-1])
+
+    before = first_rate()
+    dynamics = package / "dynamics.py"
+    line = "    rhs1 = tau1 - (c11 * dq1 + c12 * dq2) - g1 - c[C_B1] * dq1\n"
+    text = dynamics.read_text()
+    assert line in text
+    dynamics.write_text(text.replace(line, line.rstrip("\n") + " + 1.0\n", 1))
+    assert first_rate() > before   # one more newton metre on joint 1: a larger rate after the interval
+
+
 # --- the board ----------------------------------------------------------------------------------------
 
 def test_a_missing_toolchain_is_named_with_the_install_line(monkeypatch):

@@ -69,12 +69,17 @@ IMAGE_TYPES = ("image/png", "image/jpeg", "image/svg+xml", "image/gif")
 #: checks a lesson in seconds instead of half a minute (7,900 tokens in lesson 07). Only the page in
 #: the browser changes, not the site's files.
 ONE_TOKEN_OF_EACH_COLOUR = """() => {
-    const kept = new Set();
-    for (const token of document.querySelectorAll('div.highlight pre span')) {
+    const tokens = [...document.querySelectorAll('div.highlight pre span')];
+    // Every colour read before any token is unwrapped: a read after a change to the page makes the
+    // browser work out the styles again, once per token (half a minute for lesson 07's 7,900).
+    const kinds = tokens.map(token => {
         const block = token.closest('div[class*="highlight"]');
-        const kind = [token.className, block ? block.className : '', getComputedStyle(token).color].join('|');
-        if (kept.has(kind)) token.replaceWith(...token.childNodes); else kept.add(kind);
-    }
+        return [token.className, block ? block.className : '', getComputedStyle(token).color].join('|');
+    });
+    const kept = new Set();
+    tokens.forEach((token, index) => {
+        if (kept.has(kinds[index])) token.replaceWith(...token.childNodes); else kept.add(kinds[index]);
+    });
 }"""
 
 

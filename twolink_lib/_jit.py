@@ -26,8 +26,8 @@ from pathlib import Path
 from numba import njit
 from numba.core import event
 
-__all__ = ["compiled", "CompileNotice", "NOTICE", "NEXT_NOTICE", "NOTICE_SWITCH", "in_cache", "cache_folder", "CompileLock",
-           "use_compiled", "PYTHON_START_SWITCH", "PYTHON_START_LIMIT", "PYTHON_START_NOTICE", "WAIT_NOTICE"]
+__all__ = ["compiled", "CompileNotice", "NOTICE", "NEXT_NOTICE", "NOTICE_SWITCH", "in_cache", "cache_folder",
+           "drop_stale_compiled", "CompileLock", "use_compiled", "PYTHON_START_SWITCH", "PYTHON_START_LIMIT", "PYTHON_START_NOTICE", "WAIT_NOTICE"]
 
 #: What the student reads while the library's loops compile; " done in N s" ends the line.
 NOTICE = ("twolink_lib: compiling the simulation loops for this computer, once (usually 10 to 40 s; "
@@ -171,6 +171,32 @@ def cache_folder(dispatcher) -> Path | None:
     """The folder numba caches ``dispatcher`` in, or None when it is not cached."""
     index = _cache_index(dispatcher)
     return None if index is None else Path(index._cache_path)
+
+
+def drop_stale_compiled(dispatcher, sources) -> None:
+    """Delete the cached compiled code of ``dispatcher``'s file that is older than any of ``sources``.
+
+    numba recompiles a cached function only when the file that defines it
+    changes; a function that compiles in the formulas of other files names
+    them (``sources``, file names in the package's folder), so that an edit
+    to one of them is not silently ignored. numba's cache folder is its
+    choice (next to the sources, or a per-user folder when that is
+    read-only); a file that cannot be removed is left alone rather than
+    failing the import.
+    """
+    defined_in = Path(getattr(dispatcher, "py_func", dispatcher).__code__.co_filename)   # or the function itself, with NUMBA_DISABLE_JIT
+    newest = max((_PACKAGE / name).stat().st_mtime for name in sources)
+    cache = cache_folder(dispatcher)
+    for folder in {defined_in.parent / "__pycache__", *([cache] if cache else [])}:
+        for entry in folder.glob(f"{defined_in.stem}.*.nb[ic]"):   # the index and the compiled code it points to
+            try:
+                if entry.stat().st_mtime < newest:
+                    entry.unlink()
+            except OSError:  # removed by another process first, or not ours to remove
+                pass
+
+
+_PACKAGE = Path(__file__).resolve().parent
 
 
 def _cache_index(dispatcher):

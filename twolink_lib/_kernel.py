@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -69,8 +68,8 @@ from ._integrator import (
     integrate_round,
     start_lane,
 )
-from ._jit import cache_folder, use_compiled
 from ._jit import compiled as _compiled
+from ._jit import drop_stale_compiled, use_compiled
 from .controllers import feedforward, mode_code, mode_torque, pid_limits
 from .dynamics import MAX_ANGLE, MAX_SPEED, gravity_vector
 from .joint import _clipped_torque_limits, _nearest_count, joint_coefficients
@@ -517,21 +516,9 @@ def _drop_stale_compiled_kernels() -> None:
     the control law of ``pid.py``, the real joint of ``joint.py``, the modes'
     laws of ``controllers.py``, the trigonometry of ``_trig.py`` and the
     steps of ``_integrator.py``; without this, an edit to any of them
-    would be silently ignored by the fast engine. The cache folder is
-    numba's choice (next to the sources, or a per-user folder when that is
-    read-only); a file that cannot be removed is left alone rather than
-    failing the import.
+    would be silently ignored by the fast engine.
     """
-    package = Path(__file__).parent
-    newest = max((package / name).stat().st_mtime for name in _COMPILED_SOURCES)
-    cache = cache_folder(_closed_loop)
-    for folder in {package / "__pycache__", *([cache] if cache else [])}:
-        for entry in folder.glob("_kernel.*.nb[ic]"):   # the index and the compiled code it points to
-            try:
-                if entry.stat().st_mtime < newest:
-                    entry.unlink()
-            except OSError:  # removed by another process first, or not ours to remove
-                pass
+    drop_stale_compiled(_closed_loop, _COMPILED_SOURCES)
 
 
 _drop_stale_compiled_kernels()

@@ -91,15 +91,18 @@ def compile_loops() -> float:
     """Compile (or load from numba's cache) every loop a lesson runs; the seconds it took.
 
     One ``simulate`` and one ``simulate_batch`` of the paper's scenario reach
-    every compiled entry point: the single run, the batch's lanes and the
-    batch metrics.
+    every compiled entry point of the engine: the single run, the batch's
+    lanes and the batch metrics; one interval of lesson 11's sampled loop
+    compiles its arm's.
     """
     from .batch import simulate_batch
+    from .onboard.in_the_loop import _rk4_interval
 
     start = time.perf_counter()
     scenario = paper_scenario()
     simulate(scenario)
     simulate_batch(scenario, [scenario.kp, scenario.kp], [scenario.ki, scenario.ki], [scenario.kd, scenario.kd])
+    _rk4_interval((0.0, 0.0, 0.0, 0.0), (0.0, 0.0), scenario.arm.coefficients(), scenario.dt, 1)
     return time.perf_counter() - start
 
 
