@@ -199,6 +199,16 @@ def canvas_picture(page, canvas_selector: str) -> str:
     return page.eval_on_selector(canvas_selector, "canvas => canvas.toDataURL()")
 
 
+def wait_for_new_picture(page, canvas_selector: str, old: str, timeout_ms: float = 60_000) -> None:
+    """Until the canvas shows a picture other than ``old`` (a :func:`canvas_picture`).
+
+    A repaint is not a new picture: the first paint after a key press can be the old one again, and
+    under load the kernel may take seconds to send the new one.
+    """
+    page.wait_for_function("([selector, old]) => document.querySelector(selector).toDataURL() !== old",
+                           arg=[canvas_selector, old], timeout=timeout_ms)
+
+
 def press_and_time_redraw(page, handle_selector: str, canvas_selector: str, key: str,
                           timeout_ms: float = 30_000) -> float:
     """Press ``key`` on a slider handle; return the ms until its figure's canvas is next painted.

@@ -39,6 +39,7 @@ from browser_support import (
     run_all_cells,
     start_lab,
     start_voila,
+    wait_for_new_picture,
 )
 from nbformat.v4 import new_code_cell, new_notebook
 
@@ -153,7 +154,7 @@ def test_lab_dashboard_reacts_to_the_keyboard_as_fast_as_a_trivial_slider(browse
     latency = [press_and_time_redraw(dashboard, DASHBOARD_HANDLE, DASHBOARD_CANVAS, "ArrowRight")]
     after_text = wait_for_new_metrics(dashboard, before_text)
     assert after_text.startswith("circle error RMS") and after_text != before_text   # Kp1 20 -> 20.5
-    assert canvas_picture(dashboard, DASHBOARD_CANVAS) != before_picture
+    wait_for_new_picture(dashboard, DASHBOARD_CANVAS, before_picture)
 
     baseline = open_and_run(browser, blocked, lab, "baseline.ipynb", ".baseline-slider", "1.00")
     baseline.locator(BASELINE_CANVAS).scroll_into_view_if_needed()
@@ -237,7 +238,7 @@ def test_voila_app_fits_projectors_paints_fast_plays_and_maps(browser, blocked, 
         latency = press_and_time_redraw(page, DASHBOARD_HANDLE, DASHBOARD_CANVAS, "ArrowRight")
         after_text = wait_for_new_metrics(page, before_text)
         assert after_text.startswith("circle error RMS") and after_text != before_text
-        assert canvas_picture(page, DASHBOARD_CANVAS) != before_picture
+        wait_for_new_picture(page, DASHBOARD_CANVAS, before_picture)
 
         # Play: the arm-time read-out runs and the figure is repainted frame after frame.
         arm_time = page.locator(".twolink-arm-time .widget-readout")
@@ -258,8 +259,7 @@ def test_voila_app_fits_projectors_paints_fast_plays_and_maps(browser, blocked, 
         heat_before = canvas_picture(page, HEAT_MAP_CANVAS)
         heat_ms = press_and_time_redraw(page, ".twolink-ki1 .noUi-handle", HEAT_MAP_CANVAS, "ArrowRight",
                                         timeout_ms=60_000)
-        page.wait_for_timeout(300)
-        assert canvas_picture(page, HEAT_MAP_CANVAS) != heat_before
+        wait_for_new_picture(page, HEAT_MAP_CANVAS, heat_before)   # a fixed 300 ms once saw the old map again
         report(capsys, f"Voila slider -> redraw {latency:.0f} ms; {frames} frames in 1.5 s of play; heat map "
                        f"key press -> repainted map {heat_ms:.0f} ms; requests off the machine from the app: "
                        f"{len(blocked) - blocked_before}")
