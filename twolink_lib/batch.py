@@ -23,7 +23,7 @@ definitions of :mod:`twolink_lib.metrics` compiled for stacks of runs.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -155,7 +155,7 @@ def simulate_batch(scenario: Scenario, kp, ki, kd, *, substeps: int | None = Non
     for first in range(0, sets, chunk):
         rows = slice(first, first + chunk)
         states, tau, failed_at, _ = _kernel.run_batch(args, kp[rows], ki[rows], kd[rows], steps, tolerance)
-        for name, values in asdict(stack_metrics(scenario, t, states, tau, q_des, xe_d, ye_d)).items():
+        for name, values in stack_metrics(scenario, t, states, tau, q_des, xe_d, ye_d).by_name().items():
             values[failed_at >= 0] = math.nan
             metrics[name][rows] = values
         diverged[rows] = failed_at >= 0

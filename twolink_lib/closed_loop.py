@@ -48,7 +48,7 @@ Neither engine hangs or cries wolf (the diagnosis is ``_diagnosis.py``'s):
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -233,4 +233,4 @@ def simulate(scenario: Scenario, engine: str = "fast", *, substeps: int | None =
     metrics = run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d)
     reproducible = _diagnosis.reproducible(args, states, metrics.saturation, engine, substeps, tolerance)
     return SimulationResult(scenario=scenario, t=t, q=q, dq=dq, q_des=q_des, tau=tau, xe=xe, ye=ye,
-                            xe_d=xe_d, ye_d=ye_d, **asdict(metrics), reproducible=reproducible)
+                            xe_d=xe_d, ye_d=ye_d, **metrics.by_name(), reproducible=reproducible)

@@ -267,6 +267,16 @@ class RunMetrics:
         """
         return cls(**{name: getattr(holder, name) for name in METRICS})
 
+    def by_name(self) -> dict:
+        """``{name: value}`` in the order of :data:`METRICS`: ``dataclasses.asdict`` without its deep copies
+        (40 us of a 0.85 ms ``simulate``).
+
+        >>> from twolink_lib import paper_scenario, simulate
+        >>> list(RunMetrics.of(simulate(paper_scenario())).by_name()) == list(METRICS)
+        True
+        """
+        return {name: getattr(self, name) for name in METRICS}
+
 
 def run_metrics(scenario, t, q, q_des, tau, xe, ye, xe_d, ye_d) -> RunMetrics:
     """The metrics of one run or of a stack of runs of ``scenario``: each definition of :data:`METRICS`.
