@@ -19,6 +19,7 @@ lessons find all of it.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -212,6 +213,28 @@ def _discrete_matrices(arm, q, dt, actuator=None):
     return phi[:4, :4], phi[:4, 4:]
 
 
+def _held_plant(arm, pose: np.ndarray, dt: float, actuator=None):
+    """:func:`_discrete_matrices`, remembered for the last poses asked (read-only arrays).
+
+    A sweep over the gains at one pose (lesson 07's maps ask for thousands
+    of loops at the start pose) then takes the matrix exponential once; it
+    was two thirds of each :func:`loop_spectral_radius`. An actuator given
+    as a list cannot be a key, and is computed afresh.
+    """
+    try:
+        return _remembered_plant(arm, pose.tobytes(), dt, actuator)
+    except TypeError:   # unhashable: not remembered (and a TypeError of the computation itself comes again)
+        return _discrete_matrices(arm, pose, dt, actuator)
+
+
+@functools.lru_cache(maxsize=64)
+def _remembered_plant(arm, pose: bytes, dt: float, actuator):
+    matrices = _discrete_matrices(arm, np.frombuffer(pose), dt, actuator)
+    for matrix in matrices:
+        matrix.flags.writeable = False
+    return matrices
+
+
 #: ``log`` of the largest float: ``exp(x)`` overflows beyond it.
 _LOG_LARGEST = math.log(np.finfo(float).max)
 
@@ -262,7 +285,7 @@ def _loop(arm, q, kp, ki, kd, dt, actuator):
     arm, pose = _arm(arm), _pose(q)
     gains = _gains(kp, ki, kd)
     dt = positive_number("dt", dt, allowed="a finite number > 0 (seconds)")
-    Ad, Bd = _discrete_matrices(arm, pose, dt, actuator)
+    Ad, Bd = _held_plant(arm, pose, dt, actuator)
     return arm, pose, gains, dt, Ad, Bd, _loop_matrix(Ad, Bd, *gains, dt)
 
 
