@@ -318,3 +318,19 @@ def test_the_narrowing_ends_at_the_float_spacing_and_a_tiny_maximum_is_scanned()
     # The loop is stable for every Kd1 up to a tiny maximum: the scan answers without narrowing.
     assert stability_limit(PAPER_ARM, (-math.pi / 2, 0.0), 5, 0, 0, 0.01, joint=0, term="kd",
                            maximum=1e-290, rtol=2.3e-16) == math.inf
+
+
+def test_the_remembered_plant_is_the_computed_one_and_cannot_be_changed():
+    from twolink_lib import sampled_loop
+    from twolink_lib.joint import Actuator
+
+    pose, geared = np.array([0.3, -0.2]), Actuator(gear_ratio=3.0)
+    for actuator in (None, geared, [geared, Actuator()]):   # the list is not hashable: computed afresh
+        fresh = sampled_loop._discrete_matrices(PAPER_ARM, pose, 0.01, actuator)
+        for _ in range(2):   # the first call computes (or remembers), the second finds it
+            held = sampled_loop._held_plant(PAPER_ARM, pose, 0.01, actuator)
+            for computed, remembered in zip(fresh, held):
+                np.testing.assert_array_equal(remembered, computed)
+    assert not any(matrix.flags.writeable for matrix in sampled_loop._held_plant(PAPER_ARM, pose, 0.01))
+    with pytest.raises(TypeError, match="must be an Actuator"):
+        sampled_loop._held_plant(PAPER_ARM, pose, 0.01, 3.0)
