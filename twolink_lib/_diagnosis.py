@@ -44,8 +44,16 @@ BROKE_DOWN, OUT_OF_EVALUATIONS = 3, 4
 
 
 def sane(x) -> bool:
-    """Whether the state ``x`` (4,) is finite, its angles within MAX_ANGLE rad and its rates within MAX_SPEED rad/s."""
-    return bool(np.isfinite(x).all() and np.abs(x[:2]).max() < MAX_ANGLE and np.abs(x[2:]).max() < MAX_SPEED)
+    """Whether the state ``x`` (4,) is finite, its angles within MAX_ANGLE rad and its rates within MAX_SPEED rad/s.
+
+    On four plain floats: numpy's reductions took 19 us of it, for every sample of the reference engine.
+
+    >>> sane([0.0, 1.0, 2.0, 3.0]), sane([0.0, math.nan, 0.0, 0.0]), sane([0.0, 0.0, 2 * MAX_SPEED, 0.0])
+    (True, False, False)
+    """
+    q1, q2, w1, w2 = map(float, x)
+    return (all(map(math.isfinite, (q1, q2, w1, w2))) and max(abs(q1), abs(q2)) < MAX_ANGLE
+            and max(abs(w1), abs(w2)) < MAX_SPEED)
 
 
 def fastest_mode(x, tau, coefficients) -> float:

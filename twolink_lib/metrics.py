@@ -165,7 +165,8 @@ class RunHistory:
     @cached_property
     def saturated(self) -> np.ndarray:
         """Which samples have at least one joint at the torque limit, shape (..., n)."""
-        return np.any(at_torque_limit(self.tau, self.scenario.torque_limit), axis=-1)
+        at_limit = at_torque_limit(self.tau, self.scenario.torque_limit)
+        return at_limit[..., 0] | at_limit[..., 1]   # np.any over the two joints' axis, without its 30 us
 
     def over_circle(self, reduce):
         """``reduce(errors)`` over the circle phase's errors, or NaN (leading shape) if the run ends before it."""
