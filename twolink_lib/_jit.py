@@ -27,7 +27,8 @@ from numba import njit
 from numba.core import event
 
 __all__ = ["compiled", "CompileNotice", "NOTICE", "NEXT_NOTICE", "NOTICE_SWITCH", "in_cache", "cache_folder",
-           "drop_stale_compiled", "CompileLock", "use_compiled", "PYTHON_START_SWITCH", "PYTHON_START_LIMIT", "PYTHON_START_NOTICE", "WAIT_NOTICE"]
+           "drop_stale_compiled", "CompileLock", "use_compiled", "PYTHON_START_SWITCH", "PYTHON_START_LIMIT",
+           "PYTHON_START_NOTICE", "WAIT_NOTICE"]
 
 #: What the student reads while the library's loops compile; " done in N s" ends the line.
 NOTICE = ("twolink_lib: compiling the simulation loops for this computer, once (usually 10 to 40 s; "
@@ -184,7 +185,8 @@ def drop_stale_compiled(dispatcher, sources) -> None:
     read-only); a file that cannot be removed is left alone rather than
     failing the import.
     """
-    defined_in = Path(getattr(dispatcher, "py_func", dispatcher).__code__.co_filename)   # or the function itself, with NUMBA_DISABLE_JIT
+    function = getattr(dispatcher, "py_func", dispatcher)   # with NUMBA_DISABLE_JIT=1, the function itself
+    defined_in = Path(function.__code__.co_filename)
     newest = max((_PACKAGE / name).stat().st_mtime for name in sources)
     cache = cache_folder(dispatcher)
     for folder in {defined_in.parent / "__pycache__", *([cache] if cache else [])}:

@@ -269,8 +269,8 @@ class RunMetrics:
         return cls(**{name: getattr(holder, name) for name in METRICS})
 
     def by_name(self) -> dict:
-        """``{name: value}`` in the order of :data:`METRICS`: ``dataclasses.asdict`` without its deep copies
-        (40 us of a 0.85 ms ``simulate``).
+        """``{name: value}`` in the order of :data:`METRICS`: ``dataclasses.asdict`` without its deep copies,
+        in about a seventh of its time (``simulate`` builds its result with it).
 
         >>> from twolink_lib import paper_scenario, simulate
         >>> list(RunMetrics.of(simulate(paper_scenario())).by_name()) == list(METRICS)

@@ -214,7 +214,7 @@ def _discrete_matrices(arm, q, dt, actuator=None):
 
 
 def _held_plant(arm, pose: np.ndarray, dt: float, actuator=None):
-    """:func:`_discrete_matrices`, remembered for the last poses asked (read-only arrays).
+    """:func:`_discrete_matrices`, remembered for the last 64 plants asked (read-only arrays).
 
     A sweep over the gains at one pose (lesson 07's maps ask for thousands
     of loops at the start pose) then takes the matrix exponential once; it
