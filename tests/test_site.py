@@ -71,7 +71,7 @@ IMAGE_TYPES = ("image/png", "image/jpeg", "image/svg+xml", "image/gif")
 ONE_TOKEN_OF_EACH_COLOUR = """() => {
     const tokens = [...document.querySelectorAll('div.highlight pre span')];
     // Every colour read before any token is unwrapped: a read after a change to the page makes the
-    // browser work out the styles again, once per token (half a minute for lesson 07's 7,900).
+    // browser work out the styles again, once per token (6 s for lesson 07's 7,900).
     const kinds = tokens.map(token => {
         const block = token.closest('div[class*="highlight"]');
         return [token.className, block ? block.className : '', getComputedStyle(token).color].join('|');
