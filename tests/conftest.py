@@ -6,6 +6,10 @@ tests read: tests/test_compile_notice.py turns it on where it is the subject.
 """
 
 import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -58,3 +62,37 @@ def paper_result():
 def reference_result():
     """The paper scenario through solve_ivp at tight tolerances (about 1 s)."""
     return simulate(paper_scenario(), engine="reference", rtol=1e-12, atol=1e-12)
+
+
+class PackageCopy:
+    """A copy of twolink_lib in a folder of its own, taking the package's numba cache with it (modification
+    times kept, so the cached code is newer than its sources): a run in the copy loads what this tree has
+    compiled instead of compiling it again, and only an edit to the copy costs a compile."""
+
+    def __init__(self, folder: Path):
+        import twolink_lib
+
+        self.folder = folder
+        self.package = folder / "twolink_lib"
+        shutil.copytree(os.path.dirname(twolink_lib.__file__), self.package)
+
+    def number(self, code: str) -> float:
+        """The number ``code`` prints last, run with the copy first on the path and compiled code on."""
+        # Compiled here, not run as Python while another process compiles: the cached code is the point.
+        env = {**{k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}, "TWOLINK_PYTHON_START": "0"}
+        done = subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, '.'); " + code],
+                              cwd=self.folder, env=env, capture_output=True, text=True, check=True)
+        return float(done.stdout.split()[-1])   # the last line: a first compile may print a notice before it
+
+    def edit(self, name: str, line: str, replacement: str) -> None:
+        """Replace ``line`` (which must be there) of the copy's file ``name`` by ``replacement``."""
+        source = self.package / name
+        text = source.read_text()
+        assert line in text, f"{name} no longer holds {line!r}"
+        source.write_text(text.replace(line, replacement, 1))
+
+
+@pytest.fixture
+def package_copy(tmp_path):
+    """A :class:`PackageCopy` under the test's temporary folder."""
+    return PackageCopy(tmp_path)

@@ -105,36 +105,19 @@ def test_same_code_runs_without_the_compiler():
 
 
 @pytest.mark.slow
-def test_an_edit_to_the_control_law_reaches_the_cached_kernel(tmp_path):
+def test_an_edit_to_the_control_law_reaches_the_cached_kernel(package_copy):
     """numba alone would keep using a cached kernel compiled from the old pid.py.
 
-    The copy takes the package's numba cache with it (modification times kept, so the kernels are newer
-    than their sources): the first run loads the kernels this tree has compiled instead of compiling
-    them again (a cold compile, 10 CPU-seconds and more), and only the edit costs a compile.
+    The copy takes the package's numba cache with it: the first run loads the kernels this tree has
+    compiled instead of compiling them again (a cold compile, 10 CPU-seconds and more), and only the
+    edit costs a compile.
     """
-    import shutil
-
-    import twolink_lib
-
-    package = tmp_path / "twolink_lib"
-    shutil.copytree(os.path.dirname(twolink_lib.__file__), package)
-    script = ("import sys; sys.path.insert(0, '.'); import dataclasses, twolink_lib as t;"
-              "print(float(t.simulate(dataclasses.replace(t.paper_scenario(), t_final=1.0)).tau[0, 0]))")
-
-    def first_torque():
-        # Compiled here, not run as Python while another process compiles: the cached kernel is the point.
-        env = {**{k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"}, "TWOLINK_PYTHON_START": "0"}
-        done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env,
-                              capture_output=True, text=True, check=True)
-        return float(done.stdout.split()[-1])   # the last line: a first compile may print a notice before it
-
-    assert first_torque() == 0.0  # the paper's start: no error, no torque
-    pid_source = package / "pid.py"
+    first_torque = ("import dataclasses, twolink_lib as t;"
+                    "print(float(t.simulate(dataclasses.replace(t.paper_scenario(), t_final=1.0)).tau[0, 0]))")
+    assert package_copy.number(first_torque) == 0.0  # the paper's start: no error, no torque
     law = "    u = kp * proportional + ki * new_integral + kd * derivative\n"
-    text = pid_source.read_text()
-    assert law in text
-    pid_source.write_text(text.replace(law, law.rstrip("\n") + " + 0.5\n", 1))
-    assert first_torque() == 0.5
+    package_copy.edit("pid.py", law, law.rstrip("\n") + " + 0.5\n")
+    assert package_copy.number(first_torque) == 0.5
 
 
 def test_results_compare_by_identity_not_by_arrays(paper_result):

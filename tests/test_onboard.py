@@ -146,32 +146,15 @@ def test_the_compiled_interval_is_the_python_arithmetic_bit_for_bit(scenario, mo
 
 
 @pytest.mark.slow
-def test_an_edit_to_the_arm_s_equations_reaches_the_cached_interval(tmp_path):
+def test_an_edit_to_the_arm_s_equations_reaches_the_cached_interval(package_copy):
     """numba alone would keep the interval compiled from the old dynamics.py (as for the engine's kernels)."""
-    import os
-    import shutil
-    import sys
-
-    import twolink_lib
-
-    package = tmp_path / "twolink_lib"
-    shutil.copytree(os.path.dirname(twolink_lib.__file__), package)   # with its cache, times kept
-    script = ("import sys; sys.path.insert(0, '.'); import twolink_lib as t;"
-              "from twolink_lib.onboard.in_the_loop import _rk4_interval; s = t.paper_scenario();"
-              "print(_rk4_interval((0.0, 0.0, 0.0, 0.0), (1.0, 0.0), s.arm.coefficients(), s.dt, 4)[2])")
-
-    def first_rate():
-        done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True,
-                              check=True, env={**os.environ, "TWOLINK_COMPILE_NOTICE": "0"})
-        return float(done.stdout.split()[-1])
-
-    before = first_rate()
-    dynamics = package / "dynamics.py"
+    first_rate = ("import twolink_lib as t; from twolink_lib.onboard.in_the_loop import _rk4_interval;"
+                  "s = t.paper_scenario();"
+                  "print(_rk4_interval((0.0, 0.0, 0.0, 0.0), (1.0, 0.0), s.arm.coefficients(), s.dt, 4)[2])")
+    before = package_copy.number(first_rate)
     line = "    rhs1 = tau1 - (c11 * dq1 + c12 * dq2) - g1 - c[C_B1] * dq1\n"
-    text = dynamics.read_text()
-    assert line in text
-    dynamics.write_text(text.replace(line, line.rstrip("\n") + " + 1.0\n", 1))
-    assert first_rate() > before   # one more newton metre on joint 1: a larger rate after the interval
+    package_copy.edit("dynamics.py", line, line.rstrip("\n") + " + 1.0\n")
+    assert package_copy.number(first_rate) > before   # one more newton metre on joint 1: a larger rate
 
 
 # --- the board ----------------------------------------------------------------------------------------
