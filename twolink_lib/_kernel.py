@@ -507,18 +507,8 @@ _COMPILED_SOURCES = ("arm.py", "dynamics.py", "pid.py", "joint.py", "controllers
                      "_kernel.py")
 
 
-def _drop_stale_compiled_kernels() -> None:
-    """Delete cached compiled kernels that are older than the code they were built from.
-
-    Runs once, when this module is imported. numba recompiles a cached kernel
-    only when the file that defines it changes, but the kernels here also
-    compile in the formulas of ``dynamics.py``, the indices of ``arm.py``,
-    the control law of ``pid.py``, the real joint of ``joint.py``, the modes'
-    laws of ``controllers.py``, the trigonometry of ``_trig.py`` and the
-    steps of ``_integrator.py``; without this, an edit to any of them
-    would be silently ignored by the fast engine.
-    """
-    drop_stale_compiled(_closed_loop, _COMPILED_SOURCES)
-
-
-_drop_stale_compiled_kernels()
+# numba recompiles a cached kernel only when the file that defines it changes, but the kernels here also
+# compile in the formulas of dynamics.py, the indices of arm.py, the control law of pid.py, the real joint
+# of joint.py, the modes' laws of controllers.py, the trigonometry of _trig.py and the steps of
+# _integrator.py: without this, an edit to any of them would be silently ignored by the fast engine.
+drop_stale_compiled(_closed_loop, _COMPILED_SOURCES)
