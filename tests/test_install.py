@@ -9,6 +9,7 @@ import doctest
 import os
 import re
 import subprocess
+import sys
 import tomllib
 from importlib import metadata
 from pathlib import Path
@@ -85,6 +86,14 @@ def test_the_running_environment_has_every_pinned_version():
                                                                           **pins_of(TEST_FILE)}.items()
              if metadata.version(name) != version}
     assert not wrong, f"pinned, installed: {wrong}"
+
+
+def test_validating_a_notebook_builds_no_rfc3987_syntax_parser():
+    # With rfc3987 installed (environment-test.txt), jsonschema's format checker does not import
+    # rfc3987-syntax, whose 39 parsers would cost every nbval, nbgrader and Jupyter process 2 to 3 s.
+    script = "import sys, nbformat.validator, jsonschema._format; print('rfc3987_syntax' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert done.stdout == "False\n"
 
 
 # -- the Makefile --------------------------------------------------------------------------------
