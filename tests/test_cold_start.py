@@ -22,14 +22,18 @@ import pytest
 
 import twolink_lib as tl
 from twolink_lib import _jit, _kernel
+from twolink_lib.controllers import MODES
 from twolink_lib.metrics import _stack_metrics
 
 SMOOTH = dataclasses.replace(tl.PAPER_PATH, profile="smooth")
 SHORT = dict(t_final=2.0)
 GEARED = (tl.joint.Actuator(gear_ratio=2.0), tl.joint.Actuator(gear_ratio=2.0))
 
-#: Scenarios that reach every branch of the loop: the modes, the PID's options, the joint, the sensor,
-#: the delay and the jitter.
+#: The gains of the modes whose PID acts on something else than the torque (the error's accelerations).
+MODE_GAINS = {"computed-torque": dict(kp=(300.0, 300.0), ki=(1000.0, 1000.0), kd=(30.0, 30.0))}
+
+#: Scenarios that reach every branch of the loop: the PID's options, the joint, the sensor, the delay and
+#: the jitter, and every controller mode of the table (a new mode is covered without an edit here).
 SCENARIOS = {
     "paper": {},
     "clamping": dict(pid=tl.PIDOptions(anti_windup="clamping"), **SHORT),
@@ -40,9 +44,8 @@ SCENARIOS = {
     "motors": dict(actuator=GEARED, torque_limit=3.0, **SHORT),
     "encoder with noise": dict(sensor=tl.joint.Sensor(counts_per_revolution=4096, noise=1e-4, seed=3), **SHORT),
     "delay and jitter": dict(computation_delay=1, jitter=0.002, jitter_seed=5, **SHORT),
-    "pid+gravity": dict(controller="pid+gravity", path=SMOOTH, **SHORT),
-    "computed-torque": dict(controller="computed-torque", path=SMOOTH, kp=(300.0, 300.0), ki=(1000.0, 1000.0),
-                            kd=(30.0, 30.0), **SHORT),
+    **{name: dict(controller=name, path=SMOOTH, **SHORT, **MODE_GAINS.get(name, {})) for name in MODES
+       if name != "pid"},
 }
 
 
@@ -207,6 +210,7 @@ import sys, time
 import numpy as np
 import twolink_lib as tl
 from twolink_lib import _jit, _kernel
+from twolink_lib.controllers import MODES
 scenario = tl.paper_scenario()
 first = tl.simulate(scenario)
 print("compiled in this process:", bool(_kernel._closed_loop_single.overloads))

@@ -27,7 +27,10 @@ the arm the controller believes in. It returns the torque before clipping.
 
 A new mode is one law function and one entry in :data:`MODES`, plus its test
 in ``tests/test_controllers.py``: the scenario's validation, both engines,
-the batch and the dashboard's menu read the table.
+the batch, the dashboard's menu and the cold start's bit-for-bit test read
+the table. That holds for a law on the PID's outputs; a mode that changes
+the PID itself (its integral term dropped, say) also needs a column of
+:class:`Mode` that both engines read.
 
 >>> MODES["computed-torque"].output, MODES["computed-torque"].refuses[1].option
 ('acceleration', 'anti_windup')
