@@ -16,7 +16,7 @@ they work on (``twolink_lib._kernel`` owns the control loop around them):
 * fixed-step RK4 (:func:`rk4_steps`, ``substeps >= 1``, the engine before
   issue 16) and error-controlled Dormand-Prince 5(4) steps with Hairer's
   stiffness test (:func:`dormand_prince_steps`, :func:`adaptive_round`), the
-  default; :func:`integrate_round` takes one round of either.
+  default; the loop takes one round of either.
 
 Every function here is inlined by LLVM (``forceinline``) into the loop that
 calls it, which is what lets the loops over the lanes vectorise; each lane's
@@ -34,7 +34,7 @@ from ._trig import sin_cos
 from .dynamics import acceleration_terms_trig
 from .joint import C_JR1, C_JR2
 
-__all__ = ["LANES", "STEP_BUDGET", "STIFF_STEPS", "TOO_MANY_STEPS", "start_lane", "begin_interval", "integrate_round",
+__all__ = ["LANES", "STEP_BUDGET", "STIFF_STEPS", "TOO_MANY_STEPS", "start_lane", "begin_interval",
            "rk4_steps", "dormand_prince_steps", "adaptive_round", "Q1", "Q2", "W1", "W2", "U1", "U2", "OUTCOME", "ROWS"]
 
 #: Gain sets the loop integrates together, as the lanes of vector instructions: eight, two AVX
@@ -225,23 +225,6 @@ def dormand_prince_steps(lanes, width, c, tolerance):
                                  lanes[W1 * width + lane], lanes[W2 * width + lane],
                                  lanes[U1 * width + lane], lanes[U2 * width + lane], c,
                                  lanes[_STEP * width + lane], tolerance)
-
-
-@register_jitable(forceinline=True)
-def integrate_round(lanes, width, c, dt, substeps, tolerance, busy, arrived) -> None:
-    """One round for every ``busy`` lane: its whole interval in ``substeps`` RK4 steps, or (``substeps = 0``) one adaptive step.
-
-    Marks in ``arrived`` the lanes that reached ``t_{k+1}``, or stopped (row
-    :data:`OUTCOME` then says why). ``dt`` is the nominal sample time (the
-    adaptive steps' longest step and their budget); each lane's interval is
-    its own (:func:`begin_interval`).
-    """
-    if substeps > 0:
-        rk4_steps(lanes, width, c, substeps)
-        for lane in range(width):
-            arrived[lane] = busy[lane]
-    else:
-        adaptive_round(lanes, width, c, dt, tolerance, busy, arrived)
 
 
 @register_jitable(forceinline=True)

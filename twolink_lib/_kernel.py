@@ -64,8 +64,9 @@ from ._integrator import (
     U2,
     W1,
     W2,
+    adaptive_round,
     begin_interval,
-    integrate_round,
+    rk4_steps,
     start_lane,
 )
 from ._jit import compiled as _compiled
@@ -308,10 +309,16 @@ _INTEGRAL, _ERROR, _DERIVATIVE, _MEASURED, _WAITING = range(5)
 
 
 @register_jitable(forceinline=True)
-def _measure(noise, resolution, k, q1, q2):
-    """The angles the controller reads at ``t_k``: ``noise[k]`` added (when there is any), rounded to ``resolution`` (when > 0)."""
-    if noise.shape[0] > 0:
-        q1, q2 = q1 + noise[k, 0], q2 + noise[k, 1]
+def _measure(noisy, noise1, noise2, resolution, q1, q2):
+    """The angles the controller reads at ``t_k``: the sample's noise added (when ``noisy``), rounded to ``resolution`` (when > 0).
+
+    It takes the sample's two noise values, not the noise array: an array
+    handed to a helper is reference-counted around the call, and numba's
+    pruning of those counts leaves them in place when the helper branches
+    first, once per sample.
+    """
+    if noisy:
+        q1, q2 = q1 + noise1, q2 + noise2
     if resolution > 0.0:
         q1, q2 = _nearest_count(q1, resolution), _nearest_count(q2, resolution)
     return q1, q2
@@ -442,7 +449,9 @@ def _closed_loop(args, steps, gains, histories, width):
                 q1, q2 = lanes[Q1 * width + lane], lanes[Q2 * width + lane]
                 w1, w2 = lanes[W1 * width + lane], lanes[W2 * width + lane]
                 states[i, k, 0], states[i, k, 1], states[i, k, 2], states[i, k, 3] = q1, q2, w1, w2
-                measured = _measure(noise, resolution, k, q1, q2)
+                noisy = noise.shape[0] > 0
+                measured = _measure(noisy, noise[k, 0] if noisy else 0.0, noise[k, 1] if noisy else 0.0, resolution,
+                                    q1, q2)
                 if k == 0:   # no history yet: the derivative on the measurement starts at zero
                     memory[lane, _MEASURED, 0], memory[lane, _MEASURED, 1] = measured
                 f = (feedforward[k, 0], feedforward[k, 1]) if feedforward.shape[0] > 0 else (0.0, 0.0)
@@ -460,7 +469,14 @@ def _closed_loop(args, steps, gains, histories, width):
                     begin_interval(lanes, width, busy, lane, spans[k] if spans.shape[0] > 0 else dt)
         if not busy.any():
             break
-        integrate_round(lanes, width, args.arm, dt, substeps, tolerance, busy, arrived)
+        # The choice of integrator here, not in a helper of _integrator: a helper that branches before it
+        # steps keeps the reference counting of the arrays it is handed, in every round (see _measure).
+        if substeps > 0:
+            rk4_steps(lanes, width, args.arm, substeps)
+            for lane in range(width):
+                arrived[lane] = busy[lane]
+        else:
+            adaptive_round(lanes, width, args.arm, dt, tolerance, busy, arrived)
         for lane in range(width):
             if not arrived[lane]:
                 continue
