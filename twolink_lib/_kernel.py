@@ -337,24 +337,38 @@ def _torque_limits(joint, rates):
 
 
 @register_jitable(forceinline=True)
-def _pid(law, memory, lane, j, error, measured, kp, ki, kd, low, high):
-    """Joint ``j``'s PID output for ``error`` within ``[low, high]``; updates the lane's ``memory``."""
-    remembered = PIDMemory(memory[lane, _INTEGRAL, j], memory[lane, _ERROR, j], memory[lane, _MEASURED, j],
-                           memory[lane, _DERIVATIVE, j])
-    u, after = _pid_law(error, measured, remembered, PIDGains(kp, ki, kd), law.dt, PIDLimits(low, high), law.pid)
-    memory[lane, _INTEGRAL, j], memory[lane, _ERROR, j] = after.integral, after.previous_error
-    memory[lane, _MEASURED, j], memory[lane, _DERIVATIVE, j] = after.previous_measured, after.previous_derivative
-    return u
+def _recall(memory, lane):
+    """The two joints' :class:`~twolink_lib.pid.PIDMemory` that lane ``lane``'s last sample left in ``memory``.
+
+    Straight-line code, as :func:`_keep` is: numba prunes the reference
+    counting of the memory array around it (see :func:`_measure`), which
+    it would not around :func:`_control`, whose law branches.
+    """
+    return (PIDMemory(memory[lane, _INTEGRAL, 0], memory[lane, _ERROR, 0], memory[lane, _MEASURED, 0],
+                      memory[lane, _DERIVATIVE, 0]),
+            PIDMemory(memory[lane, _INTEGRAL, 1], memory[lane, _ERROR, 1], memory[lane, _MEASURED, 1],
+                      memory[lane, _DERIVATIVE, 1]))
 
 
 @register_jitable(forceinline=True)
-def _control(controls, reference, f, gains, memory, lane, measured, rates):
-    """The torque ``(tau1, tau2)`` of the gain set ``gains`` (pairs kp, ki, kd) in lane ``lane``, at a sample.
+def _keep(memory, lane, after):
+    """Lane ``lane``'s two joints' PID memory ``after`` this sample, into ``memory``."""
+    first, second = after
+    memory[lane, _INTEGRAL, 0], memory[lane, _ERROR, 0] = first.integral, first.previous_error
+    memory[lane, _MEASURED, 0], memory[lane, _DERIVATIVE, 0] = first.previous_measured, first.previous_derivative
+    memory[lane, _INTEGRAL, 1], memory[lane, _ERROR, 1] = second.integral, second.previous_error
+    memory[lane, _MEASURED, 1], memory[lane, _DERIVATIVE, 1] = second.previous_measured, second.previous_derivative
+
+
+@register_jitable(forceinline=True)
+def _control(controls, reference, f, gains, remembered, measured, rates):
+    """The torque ``(tau1, tau2)`` of the gain set ``gains`` (pairs kp, ki, kd) at a sample, and the PID's memory after it.
 
     ``reference`` is the joint reference there, ``f`` the mode's input
     (pairs), ``measured`` the angles the controller reads, ``rates`` the
-    joint rates, ``memory`` the lanes' PID memory; ``controls`` is
-    ``(law, joint, controller)`` of :class:`KernelArgs`. The PID runs on each joint within
+    joint rates, ``remembered`` the two joints' PID memory from the sample
+    before (:func:`_recall`); ``controls`` is ``(law, joint, controller)``
+    of :class:`KernelArgs`. The PID runs on each joint within
     the limits the mode gives it (:func:`~twolink_lib.controllers.pid_limits`),
     the mode's law turns its outputs into torques
     (:func:`~twolink_lib.controllers.mode_torque`), clipped to this sample's limits.
@@ -364,12 +378,12 @@ def _control(controls, reference, f, gains, memory, lane, measured, rates):
     low, high = _torque_limits(joint, rates)
     code, model = controller
     pid_low, pid_high = pid_limits(code, low, high, measured, rates, f, model)
-    v1 = _pid(law, memory, lane, 0, reference[0] - measured[0], measured[0], kp[0], ki[0], kd[0], pid_low[0],
-              pid_high[0])
-    v2 = _pid(law, memory, lane, 1, reference[1] - measured[1], measured[1], kp[1], ki[1], kd[1], pid_low[1],
-              pid_high[1])
+    v1, after1 = _pid_law(reference[0] - measured[0], measured[0], remembered[0], PIDGains(kp[0], ki[0], kd[0]),
+                          law.dt, PIDLimits(pid_low[0], pid_high[0]), law.pid)
+    v2, after2 = _pid_law(reference[1] - measured[1], measured[1], remembered[1], PIDGains(kp[1], ki[1], kd[1]),
+                          law.dt, PIDLimits(pid_low[1], pid_high[1]), law.pid)
     tau1, tau2 = mode_torque(code, (v1, v2), measured, rates, f, model)
-    return min(max(tau1, low[0]), high[0]), min(max(tau2, low[1]), high[1])
+    return (min(max(tau1, low[0]), high[0]), min(max(tau2, low[1]), high[1])), (after1, after2)
 
 
 @register_jitable(forceinline=True)
@@ -456,8 +470,9 @@ def _closed_loop(args, steps, gains, histories, width):
                     memory[lane, _MEASURED, 0], memory[lane, _MEASURED, 1] = measured
                 f = (feedforward[k, 0], feedforward[k, 1]) if feedforward.shape[0] > 0 else (0.0, 0.0)
                 gains_i = (kp[i, 0], kp[i, 1]), (ki[i, 0], ki[i, 1]), (kd[i, 0], kd[i, 1])
-                tau1, tau2 = _control(controls, (q_des[k, 0], q_des[k, 1]), f, gains_i, memory, lane, measured,
-                                      (w1, w2))
+                (tau1, tau2), after = _control(controls, (q_des[k, 0], q_des[k, 1]), f, gains_i, _recall(memory, lane),
+                                               measured, (w1, w2))
+                _keep(memory, lane, after)
                 if delay > 0:   # apply what the last sample computed; this one's waits
                     tau[i, k, 0], tau[i, k, 1] = memory[lane, _WAITING, 0], memory[lane, _WAITING, 1]
                     memory[lane, _WAITING, 0], memory[lane, _WAITING, 1] = tau1, tau2
