@@ -210,7 +210,6 @@ import sys, time
 import numpy as np
 import twolink_lib as tl
 from twolink_lib import _jit, _kernel
-from twolink_lib.controllers import MODES
 scenario = tl.paper_scenario()
 first = tl.simulate(scenario)
 print("compiled in this process:", bool(_kernel._closed_loop_single.overloads))

@@ -16,7 +16,8 @@ they work on (``twolink_lib._kernel`` owns the control loop around them):
 * fixed-step RK4 (:func:`rk4_steps`, ``substeps >= 1``, the engine before
   issue 16) and error-controlled Dormand-Prince 5(4) steps with Hairer's
   stiffness test (:func:`dormand_prince_steps`, :func:`adaptive_round`), the
-  default; the loop takes one round of either.
+  default; ``twolink_lib._kernel``'s loop steps each round with one or the
+  other.
 
 Every function here is inlined by LLVM (``forceinline``) into the loop that
 calls it, which is what lets the loops over the lanes vectorise; each lane's

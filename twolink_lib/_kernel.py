@@ -312,10 +312,10 @@ _INTEGRAL, _ERROR, _DERIVATIVE, _MEASURED, _WAITING = range(5)
 def _measure(noisy, noise1, noise2, resolution, q1, q2):
     """The angles the controller reads at ``t_k``: the sample's noise added (when ``noisy``), rounded to ``resolution`` (when > 0).
 
-    It takes the sample's two noise values, not the noise array: an array
-    handed to a helper is reference-counted around the call, and numba's
-    pruning of those counts leaves them in place when the helper branches
-    first, once per sample.
+    It takes the sample's two noise values, not the noise array: numba
+    reference-counts an array handed to a helper around the call and
+    removes that counting only around a helper that does not branch; this
+    one branches, so it would pay it at every sample.
     """
     if noisy:
         q1, q2 = q1 + noise1, q2 + noise2
