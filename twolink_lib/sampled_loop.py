@@ -222,9 +222,10 @@ def _held_plant(arm, pose: np.ndarray, dt: float, actuator=None):
     as a list cannot be a key, and is computed afresh.
     """
     try:
-        return _remembered_plant(arm, pose.tobytes(), dt, actuator)
-    except TypeError:   # unhashable: not remembered (and a TypeError of the computation itself comes again)
+        hash(actuator)
+    except TypeError:   # a list cannot be a key
         return _discrete_matrices(arm, pose, dt, actuator)
+    return _remembered_plant(arm, pose.tobytes(), dt, actuator)
 
 
 @functools.lru_cache(maxsize=64)
