@@ -31,6 +31,12 @@ about its CPU seconds divided by the cores. The library's tests of the
 one-ulp harness load the one-ulp caches of step 2 (``ONE_ULP_CACHES``)
 instead of compiling the loops once more.
 
+Every part runs with one BLAS thread and OpenMP threads that sleep when idle
+(:data:`QUIET_THREADS`): the parts keep the cores busy themselves, and a
+BLAS or OpenMP thread that waits for work spins, taking CPU from the other
+parts (alone on a quiet machine, lesson 07's cell of single-inertia limits
+took 3.6 CPU seconds with numpy's threads and 1.2 with one).
+
 A folder with no notebook yet is skipped with a note rather than counted as
 a failure. The last lines give each part's time and CPU seconds, and what the
 whole run's CPU seconds mean on this machine's cores.
@@ -68,6 +74,9 @@ ONE_ULP_DIRECTIONS = [("up", "up"), ("up", "down")]
 ONE_ULP_ARGUMENTS = ["--nbval", "notebooks", "solutions"]
 #: Every notebook session loads the kernel-memory plugin and the kernel-start one.
 NOTEBOOK_PLUGINS = ["-p", "tools.kernel_memory", "-p", "tools.kernel_start"]
+#: Set for every part unless set already: numpy's and scipy's OpenBLAS on one thread each, and OpenMP (numba's
+#: parallel loops) threads that sleep rather than spin while they wait.
+QUIET_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE"}
 #: The environment variable that gives the library's session the folder of the one-ulp caches
 #: (:func:`one_ulp_cache`), compiled before it starts.
 ONE_ULP_CACHES = "TWOLINK_ULP_CACHES"
@@ -204,6 +213,8 @@ def _figure(value: float | None) -> str:
 
 def main() -> int:
     started = time.monotonic()
+    for name, value in QUIET_THREADS.items():
+        os.environ.setdefault(name, value)
     with tempfile.TemporaryDirectory(prefix="twolink-tests-") as scratch:
         parts = _run(Path(scratch))
     seconds = time.monotonic() - started
