@@ -89,10 +89,6 @@ ADAPTIVE = 0
 #: (TOO_MANY_STEPS, from ``_integrator``).
 DIVERGED = 1
 
-#: Groups a batch's sets are dealt into, at most (or one per core where there are more cores): each
-#: group runs on one thread, its sets LANES at a time.
-GROUPS = 8
-
 class Law(NamedTuple):
     """The controller's law but its gains: the sample time, the PID's options at it, its delay."""
 
@@ -260,7 +256,10 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     if count == 1:   # one lane: a vector of eight would cost twice a single lane's work
         _closed_loop_single(args, steps, gains, histories)
         return histories
-    groups = min(count, max(GROUPS, get_num_threads()))
+    # One group per thread: a group's lanes take their next set as soon as one ends, so they idle only
+    # at the group's end, and every further group adds such an end (225 sets of lesson 07's sweep
+    # without the torque limit, two threads: 52 ms in eight groups, 40 ms in two).
+    groups = min(count, get_num_threads())
     with ThreadPoolExecutor(max_workers=get_num_threads()) as pool:   # one thread per core numba may use
         list(pool.map(lambda group: _closed_loop_group(args, steps, gains, histories, group, groups), range(groups)))
     return histories
