@@ -330,21 +330,21 @@ def student_answers(func, cases):
     return answers
 
 
-def _matches(resembles, mistake: Mistake, case: Case, answer, correct, same=None) -> bool:
+def _matches(resembles, mistake: Mistake, case: Case, answer, expected, same=None) -> bool:
     if answer is NO_ANSWER or case.raises is not None:
         return False
     try:
         if isinstance(mistake, _Reordered):
-            return same is not None and mistake.explains(answer, lambda: quietly(correct, case.args), same)
+            return same is not None and mistake.explains(answer, lambda: expected(case), same)
         wrong = quietly(mistake.answer, case.args)
         # a mistake that cannot even be computed here, or compared (the outputs in another order have
         # other shapes than a task's comparison expects), explains nothing
-        return resembles(wrong, answer, lambda: quietly(correct, case.args))
+        return resembles(wrong, answer, lambda: expected(case))
     except STUDENT_FAILURES:
         return False
 
 
-def _recognise(func, cases, index, received, mistakes, resembles, correct, explain, same) -> str:
+def _recognise(func, cases, index, received, mistakes, resembles, expected, explain, same) -> str:
     """The cause of the wrong answer on ``cases[index]``, or "" when none is recognised.
 
     A known mistake is named only if it reproduces this answer and the
@@ -355,17 +355,17 @@ def _recognise(func, cases, index, received, mistakes, resembles, correct, expla
     "the elbow branches are swapped" and "the elbow argument is ignored", only
     the second also gives the student's right answers for elbow="down".
     """
-    candidates = [m for m in mistakes if _matches(resembles, m, cases[index], received, correct, same)]
+    candidates = [m for m in mistakes if _matches(resembles, m, cases[index], received, expected, same)]
     answers = None
     if candidates or explain is not None:
         answers = student_answers(func, cases)
     if candidates:
         wrong = [i for i, (case, answer) in enumerate(zip(cases, answers))
                  if case.raises is None and answer is not NO_ANSWER
-                 and not same(quietly(correct, case.args), answer)]
+                 and not same(expected(case), answer)]
 
         def support(mistake, among):
-            return sum(_matches(resembles, mistake, cases[i], answers[i], correct, same) for i in among)
+            return sum(_matches(resembles, mistake, cases[i], answers[i], expected, same) for i in among)
         enough = len(wrong) - len(wrong) // 10  # one miss in ten allowed, for round-off
         explaining = [m for m in candidates if support(m, wrong) >= enough]
         if explaining:
@@ -494,8 +494,8 @@ def _noting(func, answers, used: list):
 
 def _compare_answers(task, name, func, cases, correct, mistakes, verified, unknown, judging) -> CheckResult:
     """:func:`check_answers`' comparison, for a function already known to be callable."""
-    same = judging.same
-    mistakes = [*mistakes, *_order_mistakes(func, cases, correct)]
+    same, expected_on = judging.same, _right_answers(correct)
+    mistakes = [*mistakes, *_order_mistakes(func, cases, correct, expected_on)]
     for index, case in enumerate(cases):
         try:
             received, given = _call(func, case.args)
@@ -506,7 +506,7 @@ def _compare_answers(task, name, func, cases, correct, mistakes, verified, unkno
         except STUDENT_FAILURES as error:
             if case.raises is not None and isinstance(error, case.raises):
                 continue
-            expected = f"a {case.raises.__name__}" if case.raises is not None else show(quietly(correct, case.args))
+            expected = f"a {case.raises.__name__}" if case.raises is not None else show(expected_on(case))
             shown = [("expected", expected)] if len(expected) <= 200 else []
             names = parameter_names(func, len(case.args))
             cause = ((judging.explain_error(func, case, error) if judging.explain_error else "")
@@ -533,12 +533,12 @@ def _compare_answers(task, name, func, cases, correct, mistakes, verified, unkno
             return report(task, FAILED, f"{name} returned a value where it should raise an error.",
                            [("input", case.shown), ("expected", f"a {case.raises.__name__} is raised"),
                             ("received", show(received)), ("likely cause", cause or unknown)])
-        expected = quietly(correct, case.args)
+        expected = expected_on(case)
         habit = value_habit(expected, received, same)     # a complex answer is never compared as a real one
         if not habit and same(expected, received):
             continue
         cause = habit or precision_habit(expected, received) or (_recognise(func, cases, index, received, mistakes,
-                                     judging.resembles or (lambda wrong, answer, _: same(wrong, answer)), correct,
+                                     judging.resembles or (lambda wrong, answer, _: same(wrong, answer)), expected_on,
                                      judging.explain, same)
                           or _habit(func, case) or shape_cause(expected, received) or case.note or unknown)
         return report(task, FAILED, f"{name} gave a wrong answer on input {index + 1} of {len(cases)}.",
@@ -572,11 +572,27 @@ class _Reordered(Mistake):
         return bool(same(expected(), tuple(restored)))
 
 
-def _order_mistakes(func, cases, correct) -> list[Mistake]:
+def _right_answers(correct):
+    """``expected(case)``: ``correct``'s answer on a case, quietly, worked out once per check and case.
+
+    A check asks for the right answer on a case several times (to compare, to
+    show, to test each known mistake against), and some right answers cost
+    a simulation.
+    """
+    answers = {}
+
+    def expected(case):
+        if id(case) not in answers:   # the cases outlive the check, so their ids stay theirs
+            answers[id(case)] = quietly(correct, case.args)
+        return answers[id(case)]
+    return expected
+
+
+def _order_mistakes(func, cases, correct, expected) -> list[Mistake]:
     """The outputs in each other order, for a task whose answer is a tuple of two or three outputs."""
     case = next((c for c in cases if c.raises is None), None)
     try:
-        sample = quietly(correct, case.args) if case is not None else None
+        sample = expected(case) if case is not None else None
     except STUDENT_FAILURES:
         return []
     if not isinstance(sample, (tuple, list)) or not 2 <= len(sample) <= 3:
