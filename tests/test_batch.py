@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from twolink_lib import PIDOptions, SimulationError, paper_scenario, simulate
-from twolink_lib._kernel import _closed_loop_group
+from twolink_lib._kernel import _closed_loop_thread
 from twolink_lib.batch import _CHUNK, simulate_batch
 from twolink_lib.metrics import METRICS  # every metric the library defines, so a new one is checked too
 
@@ -122,7 +122,7 @@ def test_the_kernel_is_compiled_once_whatever_the_inputs_look_like():
                                    pid=PIDOptions(anti_windup="back-calculation", tracking_gain=30))
     simulate_batch(scenario, kp=np.asfortranarray(np.full((3, 2), 20.0)), ki=[40, 40], kd=[[2, 0.1]] * 3)
     simulate_batch(paper_scenario(), kp=np.full((4, 2), 20.0)[::-1], ki=(40, 40), kd=np.array([2, 0.1]))
-    assert len(_closed_loop_group.signatures) == 1, _closed_loop_group.signatures
+    assert len(_closed_loop_thread.signatures) == 1, _closed_loop_thread.signatures
 
 
 # The controller's timing options (Scenario.computation_delay, .jitter): each lane keeps its own

@@ -113,7 +113,7 @@ def test_a_loop_python_cannot_finish_goes_to_the_compiled_code(monkeypatch):
 # --- the policy -------------------------------------------------------------------------------------------------
 
 def test_warm_loops_are_in_the_cache():
-    assert _jit.in_cache(_kernel._closed_loop_single) and _jit.in_cache(_kernel._closed_loop_group)
+    assert _jit.in_cache(_kernel._closed_loop_single) and _jit.in_cache(_kernel._closed_loop_thread)
     assert _jit.use_compiled((_kernel._closed_loop_single,), 10**9)
 
 
@@ -218,7 +218,7 @@ np.save(sys.argv[1], np.concatenate([first.q.ravel(), batch.circle_rms]))
 started = time.monotonic()
 while _jit._BACKGROUND.running() and time.monotonic() - started < 600:
     time.sleep(0.2)
-print("cached:", _jit.in_cache(_kernel._closed_loop_single), _jit.in_cache(_kernel._closed_loop_group),
+print("cached:", _jit.in_cache(_kernel._closed_loop_single), _jit.in_cache(_kernel._closed_loop_thread),
       _jit.in_cache(tl.metrics._stack_metrics))
 """
 

@@ -23,8 +23,8 @@ needs to read first:
   Dormand-Prince 5(4) steps, ``substeps=0``, and fixed-step RK4,
   ``substeps >= 1``). Each lane takes the next set as soon as its last one
   ends and keeps its own time line, so no lane waits for a slower one; a
-  batch's sets are dealt round-robin into groups, which a thread per core
-  runs (the compiled loop holds no lock of Python's). A set's arithmetic is
+  thread per core runs a batch's lanes, all of them taking their sets from
+  one counter (the compiled loop holds no lock of Python's). A set's arithmetic is
   the same in any lane, next to any other sets, or alone (one lane,
   ``simulate``): a batch gives ``simulate``'s bits;
 * the clean-up of cached compiled kernels that are older than the formulas
@@ -48,8 +48,8 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
-from numba import get_num_threads, literally
-from numba.extending import register_jitable
+from numba import get_num_threads, literally, types
+from numba.extending import intrinsic, overload, register_jitable
 
 from ._integrator import (
     LANES,
@@ -248,7 +248,7 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     count, n = kp.shape[0], args.q_des.shape[0]
     histories = _histories(count, n)
     steps, gains = (int(substeps), float(tolerance)), (kp, ki, kd)
-    entry = (_closed_loop_single if count == 1 else _closed_loop_group,)
+    entry = (_closed_loop_single if count == 1 else _closed_loop_thread,)
     if not use_compiled(entry, count * n * _python_cost(substeps)):
         if _ran_in_python(args, steps, gains, histories):
             return histories
@@ -256,12 +256,11 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
     if count == 1:   # one lane: a vector of eight would cost twice a single lane's work
         _closed_loop_single(args, steps, gains, histories)
         return histories
-    # One group per thread: a group's lanes take their next set as soon as one ends, so they idle only
-    # at the group's end, and every further group adds such an end (225 sets of lesson 07's sweep
-    # without the torque limit, two threads: 52 ms in eight groups, 40 ms in two).
-    groups = min(count, get_num_threads())
-    with ThreadPoolExecutor(max_workers=get_num_threads()) as pool:   # one thread per core numba may use
-        list(pool.map(lambda group: _closed_loop_group(args, steps, gains, histories, group, groups), range(groups)))
+    # Every thread's lanes take the batch's next set from one counter: no lane idles while a set is
+    # left, and a thread slowed by another process simply takes fewer sets.
+    next_set, threads = np.zeros(1, dtype=np.int64), min(count, get_num_threads())   # a thread per core for numba
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        list(pool.map(lambda _: _closed_loop_thread(args, steps, gains, histories, next_set), range(threads)))
     return histories
 
 
@@ -295,7 +294,7 @@ def _ran_in_python(args: KernelArgs, steps, gains, histories) -> bool:
     """
     try:
         with np.errstate(all="ignore"):   # numba's error model: no warnings from the loop
-            _closed_loop.py_func(args, steps, gains, histories, gains[0].shape[0])
+            _closed_loop.py_func(args, steps, gains, histories, gains[0].shape[0], np.zeros(1, dtype=np.int64))
     except (ArithmeticError, ValueError):
         histories[1][:] = 0.0   # the loop takes tau zeros on entry
         return False
@@ -407,8 +406,33 @@ def _failure(lanes, width, lane):
     return 0
 
 
+def _take_next(next_set) -> int:
+    """The index in ``next_set`` (int64, shape (1,)), counted as taken: the set a lane runs next.
+
+    Compiled, the count goes up in one atomic step, so that the lanes of
+    every thread of a batch share one counter and no set is run twice.
+    """
+    taken = int(next_set[0])
+    next_set[0] = taken + 1
+    return taken
+
+
+@intrinsic
+def _fetch_and_add_one(typing_context, counter):
+    """``counter[0] += 1`` as one atomic instruction (numba has none for the CPU); the value before it."""
+    def code(context, builder, signature, arguments):
+        array = context.make_array(signature.args[0])(context, builder, arguments[0])
+        return builder.atomic_rmw("add", array.data, context.get_constant(types.int64, 1), "monotonic")
+    return types.int64(counter), code
+
+
+@overload(_take_next)
+def _take_next_compiled(next_set):
+    return lambda next_set: _fetch_and_add_one(next_set)
+
+
 @_compiled()
-def _closed_loop(args, steps, gains, histories, width):
+def _closed_loop(args, steps, gains, histories, width, next_set):
     """The control loop for the gain sets in the rows of ``gains = (kp, ki, kd)``, ``width`` at a time.
 
     Fills ``histories = (states (m, n, 4), tau (m, n, 2), failed_at (m,),
@@ -417,7 +441,9 @@ def _closed_loop(args, steps, gains, histories, width):
     earlier, zeros first); ``steps = (substeps,
     tolerance)``: ``substeps`` RK4 steps per interval, or with ``substeps = 0``
     Dormand-Prince steps whose local error stays within ``tolerance``.
-    ``width`` is a literal (numba compiles one loop per width).
+    ``width`` is a literal (numba compiles one loop per width). A lane
+    takes the next set from ``next_set`` (:func:`_take_next`), which the
+    calls on every thread of a batch share.
 
     Each lane takes the next gain set as soon as its last one has ended, and
     the lanes run their sets' time lines on their own: a round integrates
@@ -443,19 +469,16 @@ def _closed_loop(args, steps, gains, histories, width):
     busy = np.zeros(width, dtype=np.bool_)     # the lane is integrating an interval
     arrived = np.zeros(width, dtype=np.bool_)  # and reached its end (or stopped) in this round
     memory = np.zeros((width, 5, 2))           # each lane's controller memory
-    failed_at[:] = -1
-    reason[:] = 0
-    taken = 0
     while True:
         for lane in range(width):
             while not busy[lane]:
                 if not ready[lane]:   # the lane's set has ended: take the next one, at t_0
                     start_lane(lanes, width, lane, args.x0, dt)   # where even an idle lane's arithmetic is harmless
-                    if taken == m:
+                    i = _take_next(next_set)
+                    if i >= m:
                         run[lane] = -1
                         break
-                    i = taken
-                    taken += 1
+                    failed_at[i], reason[i] = -1, 0
                     _pid_start(memory, lane, args.preload, (ki[i, 0], ki[i, 1]))
                     run[lane], sample[lane], ready[lane] = i, 0, True
                 i, k = run[lane], sample[lane]
@@ -512,24 +535,17 @@ def _closed_loop_single(args, steps, gains, histories):
     called from Python, every call would go through numba's literal dispatch
     again (about 0.1 s).
     """
-    _closed_loop(args, steps, gains, histories, 1)
+    _closed_loop(args, steps, gains, histories, 1, np.zeros(1, dtype=np.int64))
 
 
 @_compiled(nogil=True)
-def _closed_loop_group(args, steps, gains, histories, group, groups):
-    """:func:`_closed_loop` for group ``group`` of a batch: every ``groups``-th set from the ``group``-th, :data:`LANES` at a time.
+def _closed_loop_thread(args, steps, gains, histories, next_set):
+    """:func:`_closed_loop` on one of :func:`run_batch`'s threads, :data:`LANES` lanes that take the sets from ``next_set``.
 
-    Dealt so, each group holds a share of a sweep's slow corners and the
-    groups finish together. It holds no lock of Python's (``nogil``), so
-    :func:`run_batch`'s threads run the groups on every core at once. The
-    shares are taken here, so that numba sees the same array types whatever
-    their lengths (one signature).
+    It holds no lock of Python's (``nogil``), so the threads run on every
+    core at once.
     """
-    kp, ki, kd = gains
-    states, tau, failed_at, reason = histories
-    share = slice(group, None, groups)
-    _closed_loop(args, steps, (kp[share], ki[share], kd[share]),
-                 (states[share], tau[share], failed_at[share], reason[share]), LANES)
+    _closed_loop(args, steps, gains, histories, LANES, next_set)
 
 
 # Files whose code the kernels compile in: an edit to any of them must invalidate the cache.

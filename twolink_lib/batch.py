@@ -8,7 +8,8 @@ Each run is exactly the fast engine's run, bit for bit: the compiled loop of
 ``twolink_lib._kernel`` (same PID law with saturation and every
 :class:`~twolink_lib.pid.PIDOptions`, same error-controlled steps or RK4
 substeps) runs the sets eight at a time in the lanes of vector
-instructions, in groups that a thread per CPU core runs.
+instructions, on a thread per CPU core, whose lanes take the next set as
+soon as one ends.
 Reusing that one loop keeps a single source of truth for the control law
 and the integrator, so a batch agrees with single
 :func:`~twolink_lib.closed_loop.simulate` runs bit for bit. (A numpy RK4
