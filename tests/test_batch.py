@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from twolink_lib import PIDOptions, SimulationError, paper_scenario, simulate
+from twolink_lib._jit import PYTHON_START_SWITCH
 from twolink_lib._kernel import _closed_loop_thread
 from twolink_lib.batch import _CHUNK, simulate_batch
 from twolink_lib.metrics import METRICS  # every metric the library defines, so a new one is checked too
@@ -116,8 +117,10 @@ def test_bad_scenario_and_substeps_are_refused():
         simulate_batch(paper_scenario(), [1, 1], [1, 1], [1, 1], substeps=0)
 
 
-def test_the_kernel_is_compiled_once_whatever_the_inputs_look_like():
-    # A second compile costs seconds; every layout and number type must reach the kernel alike.
+def test_the_kernel_is_compiled_once_whatever_the_inputs_look_like(monkeypatch):
+    # A second compile costs seconds; every layout and number type must reach the kernel alike. The
+    # compiled loop even on a cold cache, where such small batches would otherwise run as Python.
+    monkeypatch.setenv(PYTHON_START_SWITCH, "0")
     scenario = dataclasses.replace(paper_scenario(), t_final=1.0,
                                    pid=PIDOptions(anti_windup="back-calculation", tracking_gain=30))
     simulate_batch(scenario, kp=np.asfortranarray(np.full((3, 2), 20.0)), ki=[40, 40], kd=[[2, 0.1]] * 3)
