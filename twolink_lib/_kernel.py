@@ -89,6 +89,7 @@ ADAPTIVE = 0
 #: (TOO_MANY_STEPS, from ``_integrator``).
 DIVERGED = 1
 
+
 class Law(NamedTuple):
     """The controller's law but its gains: the sample time, the PID's options at it, its delay."""
 
@@ -258,7 +259,7 @@ def run_batch(args: KernelArgs, kp, ki, kd, substeps: int = ADAPTIVE, tolerance:
         return histories
     # Every thread's lanes take the batch's next set from one counter: no lane idles while a set is
     # left, and a thread slowed by another process simply takes fewer sets.
-    next_set, threads = np.zeros(1, dtype=np.int64), min(count, get_num_threads())   # a thread per core for numba
+    next_set, threads = np.zeros(1, dtype=np.int64), min(count, get_num_threads())   # one per core numba may use
     with ThreadPoolExecutor(max_workers=threads) as pool:
         list(pool.map(lambda _: _closed_loop_thread(args, steps, gains, histories, next_set), range(threads)))
     return histories
@@ -540,7 +541,7 @@ def _closed_loop_single(args, steps, gains, histories):
 
 @_compiled(nogil=True)
 def _closed_loop_thread(args, steps, gains, histories, next_set):
-    """:func:`_closed_loop` on one of :func:`run_batch`'s threads, :data:`LANES` lanes that take the sets from ``next_set``.
+    """:func:`_closed_loop` on one of :func:`run_batch`'s threads: :data:`LANES` lanes, their sets from ``next_set``.
 
     It holds no lock of Python's (``nogil``), so the threads run on every
     core at once.
