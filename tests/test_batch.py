@@ -119,7 +119,7 @@ def test_bad_scenario_and_substeps_are_refused():
 
 def test_the_kernel_is_compiled_once_whatever_the_inputs_look_like(monkeypatch):
     # A second compile costs seconds; every layout and number type must reach the kernel alike. The
-    # compiled loop even on a cold cache, where such small batches would otherwise run as Python.
+    # compiled loop is asked for: on a cold cache such small batches would run as Python.
     monkeypatch.setenv(PYTHON_START_SWITCH, "0")
     scenario = dataclasses.replace(paper_scenario(), t_final=1.0,
                                    pid=PIDOptions(anti_windup="back-calculation", tracking_gain=30))
