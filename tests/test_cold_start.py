@@ -72,7 +72,7 @@ def test_the_loop_as_python_gives_the_compiled_bits(name, substeps):
 
 
 def test_a_batch_as_python_gives_every_set_the_compiled_bits():
-    """Sets side by side in Python's lanes, failing ones among them, against the compiled groups of eight."""
+    """Sets side by side in Python's lanes, failing ones among them, against the compiled batch's lanes."""
     args = _kernel.prepare(dataclasses.replace(tl.paper_scenario(), torque_limit=math.inf)).args
     scale = np.linspace(0.2, 3.0, 11)[:, None]
     kp, ki, kd = (np.ascontiguousarray(scale * np.array(g)) for g in (args.kp, args.ki, args.kd))

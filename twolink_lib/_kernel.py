@@ -44,6 +44,7 @@ cache is still empty (:func:`_ran_in_python`, as ``twolink_lib._jit``'s
 from __future__ import annotations
 
 import math
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
@@ -410,12 +411,17 @@ def _failure(lanes, width, lane):
 def _take_next(next_set) -> int:
     """The index in ``next_set`` (int64, shape (1,)), counted as taken: the set a lane runs next.
 
-    Compiled, the count goes up in one atomic step, so that the lanes of
-    every thread of a batch share one counter and no set is run twice.
+    The count goes up in one step that no other thread can split (compiled,
+    an atomic add; as Python, under a lock), so that the lanes of every
+    thread of a batch share one counter and no set is run twice.
     """
-    taken = int(next_set[0])
-    next_set[0] = taken + 1
+    with _TAKING:
+        taken = int(next_set[0])
+        next_set[0] = taken + 1
     return taken
+
+
+_TAKING = threading.Lock()   # _take_next's as Python, where NUMBA_DISABLE_JIT=1 runs a batch on threads
 
 
 @intrinsic
@@ -470,14 +476,15 @@ def _closed_loop(args, steps, gains, histories, width, next_set):
     busy = np.zeros(width, dtype=np.bool_)     # the lane is integrating an interval
     arrived = np.zeros(width, dtype=np.bool_)  # and reached its end (or stopped) in this round
     memory = np.zeros((width, 5, 2))           # each lane's controller memory
+    drained = False                            # a lane found no set left: none will be (the count only grows)
     while True:
         for lane in range(width):
             while not busy[lane]:
                 if not ready[lane]:   # the lane's set has ended: take the next one, at t_0
                     start_lane(lanes, width, lane, args.x0, dt)   # where even an idle lane's arithmetic is harmless
-                    i = _take_next(next_set)
+                    i = m if drained else _take_next(next_set)
                     if i >= m:
-                        run[lane] = -1
+                        drained, run[lane] = True, -1
                         break
                     failed_at[i], reason[i] = -1, 0
                     _pid_start(memory, lane, args.preload, (ki[i, 0], ki[i, 1]))
