@@ -11,8 +11,11 @@ substeps) runs the sets eight at a time in the lanes of vector
 instructions, on a thread per CPU core, whose lanes take the next set as
 soon as one ends.
 Reusing that one loop keeps a single source of truth for the control law
-and the integrator, so a batch agrees with single
-:func:`~twolink_lib.closed_loop.simulate` runs bit for bit. (A numpy RK4
+and the integrator, so a batch's runs agree with single
+:func:`~twolink_lib.closed_loop.simulate` runs bit for bit. Their metrics
+agree as closely but for ``circle_rms``, which is within a few ulp (5 at
+most in 12 sets about the paper's): the compiled metrics add the circle's
+squared errors in order, numpy's mean adds them pairwise. (A numpy RK4
 vectorised over the sets was measured too: with the 8 substeps needed for
 1e-6 rad it took about 1.7 s for 1,000 sets, and it would need a second
 copy of the PID law.)
