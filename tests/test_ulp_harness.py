@@ -1,6 +1,7 @@
 """The one-ulp harness really changes the rounding it claims to, in the library's compiled code too, both ways."""
 
 import os
+import shutil
 import subprocess
 import sys
 
@@ -88,3 +89,13 @@ def test_one_cache_serves_each_direction_its_own_functions(tmp_path):
         assert cosine == np.nextafter(np.cos(0.3), TOWARDS[direction])
     assert {path.name.split("-")[0] for path in tmp_path.rglob("*.nbi")} == {
         "sitecustomize.sin_up", "sitecustomize.sin_down", "sitecustomize.cos_up", "sitecustomize.cos_down"}
+
+
+def test_the_stand_in_machine_has_no_octave_and_every_other_program(tmp_path):
+    """Lesson 06 takes its path for a machine without GNU Octave; every other program is found as usual."""
+    probe = "import shutil; print([shutil.which(p) is None for p in ('octave-cli', 'octave', '/usr/bin/octave-cli', 'git')])"
+    completed = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120,
+                               env=one_ulp_environment(str(tmp_path)), check=True)
+    assert completed.stdout.strip() == "[True, True, True, False]"
+    if shutil.which("octave-cli") is None:
+        pytest.skip("GNU Octave is not installed here, so there was nothing to hide (CI installs it)")

@@ -15,8 +15,8 @@ Called by `make test`. In order:
    strictly (every saved output must match), the student exercises laxly
    (they must run with their placeholders), and the lessons and solutions
    strictly again with numpy's sin and cos one ulp off (tests/ulp_harness), a
-   stand-in for another CPU: what a lesson prints must not depend on the last
-   bit. That happens in two directions, both functions rounded up and sine up
+   stand-in for another CPU (and one without GNU Octave): what a lesson prints
+   must not depend on the last bit. That happens in two directions, both functions rounded up and sine up
    with cosine down (which once flipped a digit that survived the first).
    Each also reports the peak memory and the CPU seconds of every notebook's
    kernel and fails one above 500 MB (tools/kernel_memory.py); its kernels

@@ -24,6 +24,12 @@ that it vectorises); an import hook replaces that module's ``sin_cos`` by
 one whose results move the same ways before the loop is compiled (with a
 cache folder of its own: a kernel cached with the exact functions would hide
 the change).
+
+The stand-in machine has no GNU Octave either (``shutil.which`` finds no
+``octave`` or ``octave-cli``): Octave's numbers do not depend on numpy's last
+bit, its closed loop cost lesson 06 some 18 CPU-s in each direction, and a
+lesson run without Octave takes the path a student's machine without it
+takes, which no other run of `make test` does.
 """
 
 import os
@@ -112,3 +118,14 @@ if os.environ.get("TWOLINK_ULP_HARNESS") == "1":
             return spec
 
     sys.meta_path.insert(0, ShiftTheEnginesTrigonometry())
+
+    import shutil
+
+    find_program = shutil.which
+
+    def which_but_octave(command, *args, **kwargs):
+        if os.path.basename(str(command)) in ("octave", "octave-cli"):
+            return None
+        return find_program(command, *args, **kwargs)
+
+    shutil.which = which_but_octave

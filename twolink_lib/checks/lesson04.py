@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import pid as _pid
 from ..arm import PAPER_ARM
-from ..dynamics import state_derivative
+from ..dynamics import acceleration_terms, state_derivative
 from ..metrics import at_torque_limit
 from ..pid import PID, PIDGains, PIDLimits, PIDMemory, PIDOptions, pid_update
 from ..scenario import PAPER_GAINS
@@ -166,14 +166,25 @@ _LOOP_TOLERANCE = 0.02  # rad, rad/s and N m: solve_ivp at its default accuracy 
 
 
 def _hold(state, torque, dt, arm, substeps=8):
-    """The state ``dt`` later with ``torque`` held: classical RK4 on :func:`state_derivative`."""
+    """The state ``dt`` later with ``torque`` held: classical RK4 on :func:`state_derivative`'s equations.
+
+    On the scalar :func:`~twolink_lib.dynamics.acceleration_terms` rather than
+    :func:`state_derivative` itself: the same operations on the same numbers,
+    so the same bits, without checking its arguments at each of the 32 calls
+    per sample (eight times faster; a failed check runs about ten such loops).
+    """
     h = dt / substeps
+    c = arm.coefficients()
+    tau1, tau2 = torque
+
+    def rate(x):
+        return np.array([x[2], x[3], *acceleration_terms(x[0], x[1], x[2], x[3], tau1, tau2, c)])
     x = np.asarray(state, dtype=float)
     for _ in range(substeps):
-        k1 = state_derivative(0.0, x, torque, arm)
-        k2 = state_derivative(0.0, x + 0.5 * h * k1, torque, arm)
-        k3 = state_derivative(0.0, x + 0.5 * h * k2, torque, arm)
-        k4 = state_derivative(0.0, x + h * k3, torque, arm)
+        k1 = rate(x)
+        k2 = rate(x + 0.5 * h * k1)
+        k3 = rate(x + 0.5 * h * k2)
+        k4 = rate(x + h * k3)
         x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
 
