@@ -91,11 +91,14 @@ def test_one_cache_serves_each_direction_its_own_functions(tmp_path):
         "sitecustomize.sin_up", "sitecustomize.sin_down", "sitecustomize.cos_up", "sitecustomize.cos_down"}
 
 
-def test_the_stand_in_machine_has_no_octave_and_every_other_program(tmp_path):
-    """Lesson 06 takes its path for a machine without GNU Octave; every other program is found as usual."""
-    probe = "import shutil; print([shutil.which(p) is None for p in ('octave-cli', 'octave', '/usr/bin/octave-cli', 'git')])"
+HIDDEN = ("octave-cli", "octave", "/usr/bin/octave-cli", "roscore")
+
+
+def test_the_stand_in_machine_has_no_octave_nor_ros_and_every_other_program(tmp_path):
+    """Lessons 06 and 10 take their paths for a machine without GNU Octave and ROS 1; git is found as usual."""
+    probe = f"import shutil; print([shutil.which(p) is None for p in {(*HIDDEN, 'git')!r}])"
     completed = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120,
                                env=one_ulp_environment(str(tmp_path)), check=True)
-    assert completed.stdout.strip() == "[True, True, True, False]"
-    if shutil.which("octave-cli") is None:
-        pytest.skip("GNU Octave is not installed here, so there was nothing to hide (CI installs it)")
+    assert completed.stdout.strip() == str([True] * len(HIDDEN) + [False])
+    if shutil.which("octave-cli") is None or shutil.which("roscore") is None:
+        pytest.skip("GNU Octave or ROS 1 is not installed here, so there was nothing to hide (CI installs both)")

@@ -15,9 +15,10 @@ Called by `make test`. In order:
    strictly (every saved output must match), the student exercises laxly
    (they must run with their placeholders), and the lessons and solutions
    strictly again with numpy's sin and cos one ulp off (tests/ulp_harness), a
-   stand-in for another CPU (and one without GNU Octave): what a lesson prints
-   must not depend on the last bit. That happens in two directions, both functions rounded up and sine up
-   with cosine down (which once flipped a digit that survived the first).
+   stand-in for another CPU (on a machine without GNU Octave and ROS 1): what
+   a lesson prints must not depend on the last bit. That happens in two
+   directions, both functions rounded up and sine up with cosine down (which
+   once flipped a digit that survived the first).
    Each also reports the peak memory and the CPU seconds of every notebook's
    kernel and fails one above 500 MB (tools/kernel_memory.py); its kernels
    talk over Unix sockets of their own, which no other process can take

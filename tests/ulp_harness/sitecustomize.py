@@ -25,11 +25,12 @@ one whose results move the same ways before the loop is compiled (with a
 cache folder of its own: a kernel cached with the exact functions would hide
 the change).
 
-The stand-in machine has no GNU Octave either (``shutil.which`` finds no
-``octave`` or ``octave-cli``): Octave's numbers do not depend on numpy's last
-bit, its closed loop cost lesson 06 some 18 CPU-s in each direction, and a
-lesson run without Octave takes the path a student's machine without it
-takes, which no other run of `make test` does.
+The stand-in machine has neither GNU Octave nor ROS 1 (``shutil.which``
+finds no ``octave``, ``octave-cli`` or ``roscore``): lessons 06 and 10 print
+the same either way (what those tools print is not compared), Octave's
+closed loop cost lesson 06 some 18 CPU-s in each direction and the ROS graph
+lesson 10 some 4, and a lesson run without them takes the path of a
+student's machine without them, which no other run of `make test` does.
 """
 
 import os
@@ -123,9 +124,9 @@ if os.environ.get("TWOLINK_ULP_HARNESS") == "1":
 
     find_program = shutil.which
 
-    def which_but_octave(command, *args, **kwargs):
-        if os.path.basename(str(command)) in ("octave", "octave-cli"):
+    def which_but_octave_and_ros(command, *args, **kwargs):
+        if os.path.basename(str(command)) in ("octave", "octave-cli", "roscore"):
             return None
         return find_program(command, *args, **kwargs)
 
-    shutil.which = which_but_octave
+    shutil.which = which_but_octave_and_ros
