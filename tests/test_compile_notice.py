@@ -16,6 +16,7 @@ from types import SimpleNamespace
 import pytest
 from numba.core import event
 
+from tools import run_tests
 from twolink_lib import _jit
 from twolink_lib._jit import NEXT_NOTICE, NOTICE, NOTICE_SWITCH, CompileNotice
 from twolink_lib.pid import pid_update
@@ -62,12 +63,26 @@ def test_the_notice_listens_to_numba():
     assert any(isinstance(listener, CompileNotice) for listener in event._registered["numba:compile"])
 
 
+def test_the_test_runner_names_the_same_switch():
+    assert run_tests.NOTICE_SWITCH == NOTICE_SWITCH
+
+
 @pytest.mark.timeout(900, method="thread")
 def test_cold_the_line_shows_and_warm_it_does_not(tmp_path):
-    # The library of this tree, whatever is installed, and a numba cache that starts empty.
-    root = str(Path(_jit.__file__).resolve().parent.parent)
-    environment = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"),
-                       PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
+    """`python -m twolink_lib compile` into an empty cache, then a warm session on that cache.
+
+    In `make test` the cold compile is the runner's own into the first one-ulp cache (always empty when it
+    starts, and compiled with the notice on): this test reads its log and runs the warm session on it, under
+    the harness as it was compiled. Run alone, it compiles into an empty folder of its own.
+    """
+    root = str(Path(_jit.__file__).resolve().parent.parent)   # the library of this tree, whatever is installed
+    caches = os.environ.get(run_tests.ONE_ULP_CACHES)
+    sin, cos = run_tests.ONE_ULP_DIRECTIONS[0]
+    if caches:
+        environment = run_tests.one_ulp_environment(run_tests.one_ulp_cache(caches, sin, cos), sin, cos)
+    else:
+        environment = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    environment["PYTHONPATH"] = os.pathsep.join(filter(None, [root, environment.get("PYTHONPATH")]))
     environment.pop(NOTICE_SWITCH, None)
 
     def run(*arguments):
@@ -76,7 +91,8 @@ def test_cold_the_line_shows_and_warm_it_does_not(tmp_path):
         assert done.returncode == 0, done.stderr[-2000:]
         return done.stdout
 
-    cold = run("-m", "twolink_lib", "compile")
+    cold = (run_tests.one_ulp_compile_log(caches, sin, cos).read_text() if caches
+            else run("-m", "twolink_lib", "compile"))
     assert cold.startswith(NOTICE) and " done in " in cold.splitlines()[0]
     assert cold.splitlines()[-1].startswith("the simulation loops are compiled and cached")
     warm = run("-c", "import twolink_lib as tl; tl.simulate(tl.paper_scenario()); "

@@ -7,7 +7,9 @@ Called by `make test`. In order:
    under the one-ulp harness (tests/ulp_harness) into each one-ulp direction's
    cache of its own (it must have one: a kernel compiled with the exact sine
    and cosine would hide the shift), side by side, so that no later session
-   and no notebook kernel compiles the loops;
+   and no notebook kernel compiles the loops; those two caches start empty,
+   so their compiles show the compile notice, and the library's test of the
+   notice reads the first one's log instead of compiling cold once more;
 3. then, all at once, each notebook session into a log of its own (printed in
    turn after) and the library's tests and doctests (printed as they run, on
    every core: pytest-xdist, a file's tests kept together in one worker, as
@@ -81,17 +83,28 @@ QUIET_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE"}
 #: The environment variable that gives the library's session the folder of the one-ulp caches
 #: (:func:`one_ulp_cache`), compiled before it starts.
 ONE_ULP_CACHES = "TWOLINK_ULP_CACHES"
+#: The switch of the compile notice ("0" turns it off): twolink_lib._jit's name, spelt out because the runner
+#: imports none of the library (tests/test_compile_notice.py checks that the two agree).
+NOTICE_SWITCH = "TWOLINK_COMPILE_NOTICE"
 
 
 def notebook_environment() -> dict:
     """The environment of a notebook session: the compile notice off, because the saved outputs were made
     with compiled loops (a cold kernel would add its line to the first cell that simulates)."""
-    return dict(os.environ, TWOLINK_COMPILE_NOTICE="0")
+    return dict(os.environ, **{NOTICE_SWITCH: "0"})
 
 
 def one_ulp_cache(root: str | Path, sin: str, cos: str) -> str:
     """The numba cache folder, under ``root``, of the runs with sine and cosine one ulp ``sin`` and ``cos``."""
     return str(Path(root) / f"numba-{sin}-{cos}")
+
+
+def one_ulp_compile_log(root: str | Path, sin: str, cos: str) -> Path:
+    """The log, under ``root``, of the compile into :func:`one_ulp_cache`: always a cold compile, with its notice.
+
+    tests/test_compile_notice.py reads it in `make test` rather than compiling the loops cold once more.
+    """
+    return Path(root) / f"compile-{sin}-{cos}.log"
 
 
 def one_ulp_environment(cache: str, sin: str = "up", cos: str = "up") -> dict:
@@ -194,9 +207,10 @@ def _run(scratch: Path) -> list[Part]:
 
     compiles = [_start("the loops compiled into numba's cache", COMPILE, log=_log(scratch, "compile"))]
     for sin, cos in _one_ulp_runs():
+        environment = one_ulp_environment(one_ulp_cache(scratch, sin, cos), sin, cos)
+        del environment[NOTICE_SWITCH]     # its cache starts empty: the notice shows, as on a student's first run
         compiles.append(_start(f"the same, sin one ulp {sin} and cos one ulp {cos}, into a cache of its own", COMPILE,
-                               one_ulp_environment(one_ulp_cache(scratch, sin, cos), sin, cos),
-                               _log(scratch, f"compile-{sin}-{cos}")))
+                               environment, open(one_ulp_compile_log(scratch, sin, cos), "w+")))
     _wait(compiles)
 
     notebooks = [_start(title, ["-m", "pytest", "-q", *NOTEBOOK_PLUGINS, *args], environment,
