@@ -98,7 +98,7 @@ def test_the_stand_in_machine_has_no_octave_nor_ros_and_every_other_program(tmp_
     """Lessons 06 and 10 take their paths for a machine without GNU Octave and ROS 1; git is found as usual."""
     probe = f"import shutil; print([shutil.which(p) is None for p in {(*HIDDEN, 'git')!r}])"
     completed = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120,
-                               env=one_ulp_environment(str(tmp_path)), check=True)
+                               env=one_ulp_environment(harness_cache(tmp_path, "up", "up")), check=True)
     assert completed.stdout.strip() == str([True] * len(HIDDEN) + [False])
     if shutil.which("octave-cli") is None or shutil.which("roscore") is None:
         pytest.skip("GNU Octave or ROS 1 is not installed here, so there was nothing to hide (CI installs both)")
