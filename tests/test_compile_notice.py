@@ -1,8 +1,10 @@
 """The one line a student sees while the loops compile (issue 25), and `python -m twolink_lib compile`.
 
-The listener is tested on numba's own event objects; one cold run in a child
-process, with an empty numba cache of its own, shows the real thing: the line
-on a cold run, none on the warm run after it.
+The listener is tested on numba's own event objects; one cold compile into
+an empty numba cache shows the real thing: the line on a cold run, none on the
+warm run after it. In `make test` that compile is the runner's own into the
+first one-ulp cache, under the harness; run alone, this file compiles into an
+empty folder of its own, with the exact sine and cosine.
 """
 
 import io
@@ -72,13 +74,15 @@ def test_cold_the_line_shows_and_warm_it_does_not(tmp_path):
     """`python -m twolink_lib compile` into an empty cache, then a warm session on that cache.
 
     In `make test` the cold compile is the runner's own into the first one-ulp cache (always empty when it
-    starts, and compiled with the notice on): this test reads its log and runs the warm session on it, under
-    the harness as it was compiled. Run alone, it compiles into an empty folder of its own.
+    starts, and compiled with the notice on): this test reads its log, which holds what the compile wrote to
+    stderr too, as a notebook would show it, and runs the warm session on that cache under the harness, in the
+    direction it was compiled in. Otherwise it compiles into an empty folder of its own.
     """
     root = str(Path(_jit.__file__).resolve().parent.parent)   # the library of this tree, whatever is installed
-    caches = os.environ.get(run_tests.ONE_ULP_CACHES)
-    sin, cos = run_tests.ONE_ULP_DIRECTIONS[0]
+    caches, log = os.environ.get(run_tests.ONE_ULP_CACHES), None
     if caches:
+        sin, cos = run_tests.ONE_ULP_DIRECTIONS[0]
+        log = run_tests.one_ulp_compile_log(caches, sin, cos)
         environment = run_tests.one_ulp_environment(run_tests.one_ulp_cache(caches, sin, cos), sin, cos)
     else:
         environment = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
@@ -91,8 +95,7 @@ def test_cold_the_line_shows_and_warm_it_does_not(tmp_path):
         assert done.returncode == 0, done.stderr[-2000:]
         return done.stdout
 
-    cold = (run_tests.one_ulp_compile_log(caches, sin, cos).read_text() if caches
-            else run("-m", "twolink_lib", "compile"))
+    cold = log.read_text() if log else run("-m", "twolink_lib", "compile")
     assert cold.startswith(NOTICE) and " done in " in cold.splitlines()[0]
     assert cold.splitlines()[-1].startswith("the simulation loops are compiled and cached")
     warm = run("-c", "import twolink_lib as tl; tl.simulate(tl.paper_scenario()); "

@@ -91,12 +91,12 @@ def test_one_cache_serves_each_direction_its_own_functions(tmp_path):
         "sitecustomize.sin_up", "sitecustomize.sin_down", "sitecustomize.cos_up", "sitecustomize.cos_down"}
 
 
-HIDDEN = ("octave-cli", "octave", "/usr/bin/octave-cli", "roscore")
+HIDDEN = ("octave-cli", "octave", "/usr/bin/octave-cli", b"octave-cli", "roscore")
 
 
-def test_the_stand_in_machine_has_no_octave_nor_ros_and_every_other_program(tmp_path):
-    """Lessons 06 and 10 take their paths for a machine without GNU Octave and ROS 1; git is found as usual."""
-    probe = f"import shutil; print([shutil.which(p) is None for p in {(*HIDDEN, 'git')!r}])"
+def test_on_the_stand_in_machine_which_finds_no_octave_nor_ros_but_finds_python(tmp_path):
+    """Lessons 06 and 10 take their paths for a machine without GNU Octave and ROS 1; other programs are found."""
+    probe = f"import shutil, sys; print([shutil.which(p) is None for p in {(*HIDDEN, sys.executable)!r}])"
     completed = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120,
                                env=one_ulp_environment(harness_cache(tmp_path, "up", "up")), check=True)
     assert completed.stdout.strip() == str([True] * len(HIDDEN) + [False])

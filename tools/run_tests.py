@@ -208,7 +208,7 @@ def _run(scratch: Path) -> list[Part]:
     compiles = [_start("the loops compiled into numba's cache", COMPILE, log=_log(scratch, "compile"))]
     for sin, cos in _one_ulp_runs():
         environment = one_ulp_environment(one_ulp_cache(scratch, sin, cos), sin, cos)
-        del environment[NOTICE_SWITCH]     # its cache starts empty: the notice shows, as on a student's first run
+        environment.pop(NOTICE_SWITCH, None)   # its cache starts empty: the notice shows, as on a first run
         compiles.append(_start(f"the same, sin one ulp {sin} and cos one ulp {cos}, into a cache of its own", COMPILE,
                                environment, open(one_ulp_compile_log(scratch, sin, cos), "w+")))
     _wait(compiles)
@@ -217,7 +217,9 @@ def _run(scratch: Path) -> list[Part]:
                         _log(scratch, f"session-{index}"))
                  for index, (title, args, environment) in enumerate(_notebook_sessions(scratch))]
     print(f"== {LIBRARY[0]} (the notebook sessions run beside it; their logs follow it)", flush=True)
-    library = _start(*LIBRARY, dict(os.environ, **{ONE_ULP_CACHES: str(scratch)}))
+    # The one-ulp caches (and their compiles' logs), for the library's tests of them, if they were compiled.
+    caches = {ONE_ULP_CACHES: str(scratch)} if _one_ulp_runs() else {}
+    library = _start(*LIBRARY, dict(os.environ, **caches))
     _wait([library, *notebooks])
     return [lint, *compiles, library, *notebooks]
 

@@ -25,12 +25,14 @@ one whose results move the same ways before the loop is compiled (with a
 cache folder of its own: a kernel cached with the exact functions would hide
 the change).
 
-The stand-in machine has neither GNU Octave nor ROS 1 (``shutil.which``
-finds no ``octave``, ``octave-cli`` or ``roscore``): lessons 06 and 10 print
-the same either way (what those tools print is not compared), Octave's
-closed loop cost lesson 06 some 18 CPU-s in each direction and the ROS graph
-lesson 10 some 4, and a lesson run without them takes the path of a
-student's machine without them, which no other run of `make test` does.
+On the stand-in machine ``shutil.which`` finds no GNU Octave and no ROS 1
+(no ``octave``, ``octave-cli`` or ``roscore``), the way lessons 06 and 10
+look for them; a program run by its bare name would still be found. The
+lessons print the same either way (what those tools print is not compared,
+and lesson 06's check of Octave against the library is left to the strict
+session), Octave's closed loop cost lesson 06 some 18 CPU-s in each
+direction and the ROS graph lesson 10 some 4, and the lessons take the path
+of a student's machine without them, which no other run of `make test` does.
 """
 
 import os
@@ -125,7 +127,7 @@ if os.environ.get("TWOLINK_ULP_HARNESS") == "1":
     find_program = shutil.which
 
     def which_but_octave_and_ros(command, *args, **kwargs):
-        if os.path.basename(str(command)) in ("octave", "octave-cli", "roscore"):
+        if os.path.basename(os.fsdecode(command)) in ("octave", "octave-cli", "roscore"):
             return None
         return find_program(command, *args, **kwargs)
 

@@ -14,7 +14,8 @@ import math
 import numpy as np
 
 from .. import pid as _pid
-from ..arm import PAPER_ARM
+from .._validation import real_array
+from ..arm import PAPER_ARM, check_arm, joint_array
 from ..dynamics import acceleration_terms, state_derivative
 from ..metrics import at_torque_limit
 from ..pid import PID, PIDGains, PIDLimits, PIDMemory, PIDOptions, pid_update
@@ -170,12 +171,14 @@ def _hold(state, torque, dt, arm, substeps=8):
 
     On the scalar :func:`~twolink_lib.dynamics.acceleration_terms` rather than
     :func:`state_derivative` itself: the same operations on the same numbers,
-    so the same bits, without checking its arguments at each of the 32 calls
-    per sample (eight times faster; a failed check runs about ten such loops).
+    so the same bits, with the arguments checked once per interval rather than
+    at each of its 32 calls (eight times faster; a failed check runs about ten
+    such loops). A state that leaves the finite numbers raises, as
+    :func:`state_derivative` does.
     """
     h = dt / substeps
-    c = arm.coefficients()
-    tau1, tau2 = torque
+    c = check_arm(arm, "state_derivative").coefficients()
+    tau1, tau2 = joint_array(torque, "tau")
 
     def rate(x):
         return np.array([x[2], x[3], *acceleration_terms(x[0], x[1], x[2], x[3], tau1, tau2, c)])
@@ -186,7 +189,7 @@ def _hold(state, torque, dt, arm, substeps=8):
         k3 = rate(x + 0.5 * h * k2)
         k4 = rate(x + h * k3)
         x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
+    return real_array("x", x)
 
 
 def _euler(state, torque, dt, arm):
