@@ -1,6 +1,6 @@
 %PAPER_CLOSED_LOOP  The paper's closed loop in MATLAB or GNU Octave.
 %   Run it from this folder: in MATLAB type  paper_closed_loop  at the
-%   prompt; from a shell,  octave-cli paper_closed_loop.m  (about 10 s).
+%   prompt; from a shell,  octave-cli paper_closed_loop.m  (14 to 16 s on the course's 2-core machine).
 %   It simulates the course's canonical scenario (PAPER_SCENARIO) with one
 %   ode45 call per 0.01 s control interval, prints the circle-phase error
 %   and, if a display is available, plots the path and the torques.
