@@ -17,8 +17,8 @@ Called by `make test`. In order:
    strictly (every saved output must match), the student exercises laxly
    (they must run with their placeholders), and the lessons and solutions
    strictly again with numpy's sin and cos one ulp off (tests/ulp_harness), a
-   stand-in for another CPU (on a machine without GNU Octave and ROS 1): what
-   a lesson prints must not depend on the last bit. That happens in two
+   stand-in for another CPU (where shutil.which finds no GNU Octave and no ROS
+   1): what a lesson prints must not depend on the last bit. That happens in two
    directions, both functions rounded up and sine up with cosine down (which
    once flipped a digit that survived the first).
    Each also reports the peak memory and the CPU seconds of every notebook's
